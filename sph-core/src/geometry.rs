@@ -1,0 +1,174 @@
+//! Lattice filling of shapes (box, sphere, polygon) and wall layers around a box.
+
+use crate::particles::Vector;
+
+/// Cell-centred lattice points of spacing `dx` filling the box `[min, max]`
+/// (first point at `min + dx/2`); the count per axis is `round((max - min) / dx)`.
+pub fn lattice_box<const D: usize>(min: Vector<D>, max: Vector<D>, dx: f64) -> Vec<Vector<D>> {
+    let mut n = [0usize; D];
+    for a in 0..D {
+        n[a] = ((max[a] - min[a]) / dx).round().max(0.0) as usize;
+    }
+    let total: usize = n.iter().product();
+    let mut out = Vec::with_capacity(total);
+    for k in 0..total {
+        let mut r = k;
+        let mut p = Vector::<D>::zeros();
+        for a in 0..D {
+            let i = r % n[a];
+            r /= n[a];
+            p[a] = min[a] + (i as f64 + 0.5) * dx;
+        }
+        out.push(p);
+    }
+    out
+}
+
+/// Lattice points `centre + i dx` (integer i per axis) strictly inside the sphere (circle in
+/// 2D, interval in 1D) of `radius` around `centre`. The set is symmetric about the centre.
+pub fn lattice_sphere<const D: usize>(centre: Vector<D>, radius: f64, dx: f64) -> Vec<Vector<D>> {
+    let m = (radius / dx).ceil() as i64;
+    let side = (2 * m + 1) as usize;
+    let total = side.pow(D as u32);
+    let mut out = Vec::new();
+    for k in 0..total {
+        let mut r = k;
+        let mut p = centre;
+        for a in 0..D {
+            let i = (r % side) as i64 - m;
+            r /= side;
+            p[a] += i as f64 * dx;
+        }
+        if (p - centre).norm() < radius - 1e-12 * dx {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Whether a 2D point is inside a simple polygon (even-odd rule).
+pub fn point_in_polygon(p: &Vector<2>, vertices: &[Vector<2>]) -> bool {
+    let mut inside = false;
+    let n = vertices.len();
+    let mut j = n.wrapping_sub(1);
+    for i in 0..n {
+        let (a, b) = (vertices[i], vertices[j]);
+        if (a[1] > p[1]) != (b[1] > p[1]) {
+            let x = a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+            if p[0] < x {
+                inside = !inside;
+            }
+        }
+        j = i;
+    }
+    inside
+}
+
+/// Cell-centred lattice points of spacing `dx` inside a simple polygon.
+pub fn lattice_polygon(vertices: &[Vector<2>], dx: f64) -> Vec<Vector<2>> {
+    if vertices.len() < 3 {
+        return Vec::new();
+    }
+    let mut lo = vertices[0];
+    let mut hi = vertices[0];
+    for v in vertices {
+        lo = lo.inf(v);
+        hi = hi.sup(v);
+    }
+    lattice_box(lo, hi, dx)
+        .into_iter()
+        .filter(|p| point_in_polygon(p, vertices))
+        .collect()
+}
+
+/// Which sides of a box carry a wall: `sides[a][0]` the lower side on axis a, `[a][1]` the upper.
+pub type WallSides<const D: usize> = [[bool; 2]; D];
+
+/// Wall particles on the same cell-centred lattice as [`lattice_box`] of `[min, max]`, in
+/// `layers` layers outside each side that carries a wall (corners filled where both sides do).
+/// Axes with no wall on either side (periodic or open) are not extended.
+pub fn wall_layers_box<const D: usize>(
+    min: Vector<D>,
+    max: Vector<D>,
+    dx: f64,
+    layers: usize,
+    sides: WallSides<D>,
+) -> Vec<Vector<D>> {
+    let mut lo = min;
+    let mut hi = max;
+    let ext = layers as f64 * dx;
+    for a in 0..D {
+        if sides[a][0] {
+            lo[a] -= ext;
+        }
+        if sides[a][1] {
+            hi[a] += ext;
+        }
+    }
+    lattice_box(lo, hi, dx)
+        .into_iter()
+        .filter(|p| (0..D).any(|a| p[a] < min[a] || p[a] > max[a]))
+        .collect()
+}
+
+/// Number of wall layers that fill a kernel support of `support` (absolute length) at spacing `dx`.
+pub fn layers_for_support(support: f64, dx: f64) -> usize {
+    (support / dx - 1e-9).ceil().max(1.0) as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_lattice_counts_and_spacing() {
+        let p = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(1.0, 0.5), 0.1);
+        assert_eq!(p.len(), 50);
+        assert!((p[0] - Vector::<2>::new(0.05, 0.05)).norm() < 1e-12);
+        let p3 = lattice_box(Vector::<3>::zeros(), Vector::<3>::from_element(1.0), 0.25);
+        assert_eq!(p3.len(), 64);
+    }
+
+    #[test]
+    fn sphere_lattice_is_symmetric_and_inside() {
+        let c = Vector::<2>::new(0.3, -0.2);
+        let p = lattice_sphere(c, 1.0, 0.02);
+        let area = p.len() as f64 * 0.02 * 0.02;
+        // Lattice-point count of a disc: error of order perimeter x dx / 10.
+        assert!((area - std::f64::consts::PI).abs() < 0.01 * std::f64::consts::PI, "area {area}");
+        let sx: f64 = p.iter().map(|q| q[0] - c[0]).sum();
+        assert!(sx.abs() < 1e-9);
+        assert!(p.iter().all(|q| (q - c).norm() < 1.0));
+    }
+
+    #[test]
+    fn polygon_fill_matches_area() {
+        // Right triangle of area 0.5.
+        let tri = [
+            Vector::<2>::new(0.0, 0.0),
+            Vector::<2>::new(1.0, 0.0),
+            Vector::<2>::new(0.0, 1.0),
+        ];
+        let p = lattice_polygon(&tri, 0.01);
+        let area = p.len() as f64 * 1e-4;
+        assert!((area - 0.5).abs() < 0.01, "area {area}");
+    }
+
+    #[test]
+    fn wall_layers_open_top() {
+        let dx = 0.1;
+        let w = wall_layers_box(
+            Vector::<2>::zeros(),
+            Vector::<2>::new(1.0, 1.0),
+            dx,
+            3,
+            [[true, true], [true, false]],
+        );
+        // Bottom: 3 layers x (10 + 6) ; sides: 2 x 3 x 10.
+        assert_eq!(w.len(), 3 * 16 + 2 * 3 * 10);
+        assert!(w.iter().all(|p| p[1] < 1.0));
+        assert!(w.iter().any(|p| p[0] < 0.0 && p[1] < 0.0));
+        assert_eq!(layers_for_support(0.26, 0.1), 3);
+        assert_eq!(layers_for_support(0.3, 0.1), 3);
+    }
+}

@@ -1,0 +1,33 @@
+//! sph-core: what every particle method of sphbench shares.
+//!
+//! | module | holds |
+//! |---|---|
+//! | [`kernel`] | smoothing kernels (cubic, quintic, Wendland C2/C4), 1D/2D/3D |
+//! | [`particles`] | structure-of-arrays particle sets and their reordering |
+//! | [`neighbours`] | cell-linked lists, periodic minimum image, Verlet skin, parallel gather |
+//! | [`scene`] | scenes: domain, particles, walls, physics switches |
+//! | [`geometry`] | lattice fills (box, sphere, polygon), wall layers |
+//! | [`operators`] | kernel sums, renormalised gradients |
+//! | [`eos`] | Tait and linear equations of state |
+//! | [`time`] | time-step limits and integrators |
+//! | [`diagnostics`] | energies, momenta, blow-up detection |
+//! | [`io`] | CSV, VTK (.vtp), checkpoints |
+//! | [`solver`] | the `Solver` trait, options, timings |
+
+pub mod diagnostics;
+pub mod eos;
+pub mod geometry;
+pub mod io;
+pub mod kernel;
+pub mod neighbours;
+pub mod operators;
+pub mod particles;
+pub mod scene;
+pub mod solver;
+pub mod time;
+
+pub use kernel::{Kernel, KernelChoice, KernelShape};
+pub use neighbours::{CellList, GridSpec};
+pub use particles::{ParticleKind, ParticleSet, Vector};
+pub use scene::{Physics, Scene};
+pub use solver::{Fields, OptionMap, Solver, SolverError, StepInfo, Timings};

@@ -1,0 +1,138 @@
+//! Discrete SPH operators shared by the methods: kernel sums (Shepard), the renormalisation
+//! (gradient-correction) matrix of Randles & Libersky (1996) / Bonet & Lok (1999), and the
+//! corrected gradient `grad f_i = L_i sum_j V_j (f_j - f_i) grad W_ij`, exact for linear fields.
+
+use crate::kernel::{Kernel, KernelShape};
+use crate::neighbours::{par_gather, CellList};
+use crate::particles::Vector;
+use nalgebra::SMatrix;
+
+/// `out[i] = sum_j V_j W(x_i - x_j)` over the indexed set (with `vol`), for query points `xq`.
+pub fn kernel_sum<K: KernelShape, const D: usize>(
+    xq: &[Vector<D>],
+    xs: &[Vector<D>],
+    vol: &[f64],
+    list: &CellList<D>,
+    kernel: &Kernel<K, D>,
+    out: &mut [f64],
+) {
+    let h = kernel.support();
+    par_gather(out, |i, o| {
+        let mut s = 0.0;
+        list.for_each_neighbour(&xq[i], xs, h, |j, _d, r| s += vol[j] * kernel.w(r));
+        *o = s;
+    });
+}
+
+/// The renormalisation matrices `L_i = (-sum_j V_j grad W_ij (x_i - x_j)^T)^{-1}` of a set on
+/// itself. Where the moment matrix is singular (isolated particles) `L_i` is the identity.
+pub fn renormalisation<K: KernelShape, const D: usize>(
+    xs: &[Vector<D>],
+    vol: &[f64],
+    list: &CellList<D>,
+    kernel: &Kernel<K, D>,
+    out: &mut [SMatrix<f64, D, D>],
+) {
+    let h = kernel.support();
+    par_gather(out, |i, o| {
+        let mut m = SMatrix::<f64, D, D>::zeros();
+        list.for_each_neighbour(&xs[i], xs, h, |j, d, r| {
+            let g = kernel.grad_w(&d, r);
+            m -= (g * vol[j]) * d.transpose();
+        });
+        *o = m.try_inverse().unwrap_or_else(SMatrix::identity);
+    });
+}
+
+/// Corrected gradient of a scalar field `f` on the set itself (`l` from [`renormalisation`];
+/// pass identity matrices for the plain difference gradient).
+pub fn corrected_gradient<K: KernelShape, const D: usize>(
+    xs: &[Vector<D>],
+    vol: &[f64],
+    f: &[f64],
+    l: &[SMatrix<f64, D, D>],
+    list: &CellList<D>,
+    kernel: &Kernel<K, D>,
+    out: &mut [Vector<D>],
+) {
+    let h = kernel.support();
+    par_gather(out, |i, o| {
+        let mut g = Vector::<D>::zeros();
+        let fi = f[i];
+        list.for_each_neighbour(&xs[i], xs, h, |j, d, r| {
+            g += kernel.grad_w(&d, r) * (vol[j] * (f[j] - fi));
+        });
+        *o = l[i] * g;
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::lattice_box;
+    use crate::kernel::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4};
+    use crate::neighbours::GridSpec;
+
+    fn lattice<const D: usize>(n: usize) -> (Vec<Vector<D>>, f64) {
+        let dx = 1.0 / n as f64;
+        (lattice_box(Vector::<D>::zeros(), Vector::<D>::from_element(1.0), dx), dx)
+    }
+
+    fn interior<const D: usize>(x: &Vector<D>, margin: f64) -> bool {
+        x.iter().all(|&c| c > margin && c < 1.0 - margin)
+    }
+
+    /// `unity_tol`: bound on |sum V W - 1| in the interior at h/dx = 1.3. It is a property of
+    /// the kernel on a lattice (exact lattice sums, not tuned): quintic 4.5e-5 (2D) and
+    /// 1.2e-4 (3D); cubic 5.3e-5 (2D) and 2.7e-3 (3D); Wendland C2 1.05e-2 / 9.5e-3;
+    /// Wendland C4 8.5e-3 / 8.5e-3. Only the first three meet 1e-3.
+    fn check_partition_and_gradient<K: KernelShape, const D: usize>(n: usize, unity_tol: f64) {
+        let (xs, dx) = lattice::<D>(n);
+        let h = 1.3 * dx;
+        let kernel = Kernel::<K, D>::new(h);
+        let spec = GridSpec::new(
+            Vector::<D>::zeros(),
+            Vector::<D>::from_element(1.0),
+            kernel.support(),
+            [false; D],
+        )
+        .unwrap();
+        let mut list = CellList::new(spec);
+        list.build(&xs);
+        let vol = vec![dx.powi(D as i32); xs.len()];
+        let mut sum = vec![0.0; xs.len()];
+        kernel_sum(&xs, &xs, &vol, &list, &kernel, &mut sum);
+        let margin = kernel.support() + 1e-9;
+        for (x, s) in xs.iter().zip(&sum) {
+            if interior(x, margin) {
+                assert!((s - 1.0).abs() < unity_tol, "{} {D}D: sum V W = {s}", K::NAME);
+            }
+        }
+        // Linear field: the corrected gradient is exact everywhere, boundaries included.
+        let a = Vector::<D>::from_fn(|k, _| 0.7 - 1.3 * k as f64);
+        let f: Vec<f64> = xs.iter().map(|x| 2.5 + a.dot(x)).collect();
+        let mut l = vec![SMatrix::<f64, D, D>::zeros(); xs.len()];
+        renormalisation(&xs, &vol, &list, &kernel, &mut l);
+        let mut g = vec![Vector::<D>::zeros(); xs.len()];
+        corrected_gradient(&xs, &vol, &f, &l, &list, &kernel, &mut g);
+        for gi in &g {
+            assert!((gi - a).norm() < 1e-10, "{} {D}D gradient {gi:?} vs {a:?}", K::NAME);
+        }
+    }
+
+    #[test]
+    fn lattice_partition_of_unity_and_exact_linear_gradient_2d() {
+        check_partition_and_gradient::<CubicSpline, 2>(40, 1e-3);
+        check_partition_and_gradient::<QuinticSpline, 2>(40, 1e-3);
+        check_partition_and_gradient::<WendlandC2, 2>(40, 1.1e-2);
+        check_partition_and_gradient::<WendlandC4, 2>(40, 9e-3);
+    }
+
+    #[test]
+    fn lattice_partition_of_unity_and_exact_linear_gradient_3d() {
+        check_partition_and_gradient::<CubicSpline, 3>(16, 3e-3);
+        check_partition_and_gradient::<QuinticSpline, 3>(18, 1e-3);
+        check_partition_and_gradient::<WendlandC2, 3>(16, 1e-2);
+        check_partition_and_gradient::<WendlandC4, 3>(16, 9e-3);
+    }
+}

@@ -1,0 +1,254 @@
+//! The one interface every method implements, its errors, per-pass timings and the
+//! `--opt key=value` option map.
+
+use crate::diagnostics::BlowUp;
+use crate::io::{Checkpoint, IoError};
+use crate::neighbours::GridError;
+use crate::particles::ParticleSet;
+use crate::scene::{Scene, SceneError};
+use std::collections::BTreeMap;
+use std::str::FromStr;
+use std::time::Instant;
+use thiserror::Error;
+
+/// Errors a solver returns.
+#[derive(Debug, Error)]
+pub enum SolverError {
+    /// The scene cannot be run.
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// The neighbour grid cannot be built.
+    #[error(transparent)]
+    Grid(#[from] GridError),
+    /// The run blew up; the last good state is kept by the caller.
+    #[error("blow-up: {0}")]
+    BlowUp(#[from] BlowUp),
+    /// An option is unknown or its value invalid.
+    #[error("option: {0}")]
+    Option(String),
+    /// The method cannot run this scene, with the reason.
+    #[error("unsupported: {0}")]
+    Unsupported(String),
+    /// A linear solve failed (ISPH).
+    #[error("linear solver: {0}")]
+    LinearSolver(String),
+    /// Output error.
+    #[error(transparent)]
+    Io(#[from] IoError),
+}
+
+/// What one step did.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct StepInfo {
+    /// Steps taken so far.
+    pub step: u64,
+    /// Time after the step.
+    pub time: f64,
+    /// The step taken.
+    pub dt: f64,
+    /// Linear-solver iterations in this step (0 when none).
+    pub iterations: u32,
+}
+
+/// Seconds spent per pass, by pass name, accumulated over a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Timings {
+    entries: Vec<(&'static str, f64)>,
+}
+
+impl Timings {
+    /// Runs `f`, adding its wall time to `pass`.
+    #[inline]
+    pub fn time<R>(&mut self, pass: &'static str, f: impl FnOnce() -> R) -> R {
+        let t0 = Instant::now();
+        let r = f();
+        self.add(pass, t0.elapsed().as_secs_f64());
+        r
+    }
+    /// Adds seconds to a pass.
+    pub fn add(&mut self, pass: &'static str, secs: f64) {
+        if let Some(e) = self.entries.iter_mut().find(|(n, _)| *n == pass) {
+            e.1 += secs;
+        } else {
+            self.entries.push((pass, secs));
+        }
+    }
+    /// Every pass with its seconds, in first-run order.
+    pub fn entries(&self) -> &[(&'static str, f64)] {
+        &self.entries
+    }
+    /// Seconds of one pass (0 if it never ran).
+    pub fn get(&self, pass: &str) -> f64 {
+        self.entries
+            .iter()
+            .find(|(n, _)| *n == pass)
+            .map_or(0.0, |e| e.1)
+    }
+    /// Whether a pass ever ran.
+    pub fn ran(&self, pass: &str) -> bool {
+        self.entries.iter().any(|(n, _)| *n == pass)
+    }
+    /// Sum over passes.
+    pub fn total(&self) -> f64 {
+        self.entries.iter().map(|e| e.1).sum()
+    }
+}
+
+/// Borrowed views of a solver's particles, for output and metrics.
+#[derive(Clone, Copy, Debug)]
+pub struct Fields<'a, const D: usize> {
+    /// Fluid particles.
+    pub fluid: &'a ParticleSet<D>,
+    /// Wall particles (may be empty).
+    pub walls: &'a ParticleSet<D>,
+}
+
+/// `--opt key=value` pairs; a method takes the keys it knows and [`finish`](Self::finish)
+/// rejects the rest, so that a misspelt option is an error, not silently ignored.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OptionMap {
+    given: BTreeMap<String, String>,
+    used: BTreeMap<String, String>,
+}
+
+impl OptionMap {
+    /// From `key=value` pairs.
+    pub fn new<I: IntoIterator<Item = (String, String)>>(pairs: I) -> Self {
+        Self {
+            given: pairs.into_iter().collect(),
+            used: BTreeMap::new(),
+        }
+    }
+    /// Parses `key=value` strings.
+    pub fn parse(items: &[String]) -> Result<Self, SolverError> {
+        let mut pairs = Vec::new();
+        for it in items {
+            let (k, v) = it
+                .split_once('=')
+                .ok_or_else(|| SolverError::Option(format!("'{it}' is not key=value")))?;
+            pairs.push((k.trim().to_string(), v.trim().to_string()));
+        }
+        Ok(Self::new(pairs))
+    }
+    /// Whether the user gave `key`.
+    pub fn has(&self, key: &str) -> bool {
+        self.given.contains_key(key)
+    }
+    /// Sets a default for `key` when the user did not give one (per-case defaults).
+    pub fn default_for(&mut self, key: &str, value: &str) {
+        self.given
+            .entry(key.to_string())
+            .or_insert_with(|| value.to_string());
+    }
+    /// Takes `key` parsed as `T`, or `default`; records the value used.
+    pub fn take<T: FromStr + ToString>(&mut self, key: &str, default: T) -> Result<T, SolverError>
+    where
+        T::Err: std::fmt::Display,
+    {
+        let v = match self.given.remove(key) {
+            Some(s) => {
+                let s = match s.as_str() {
+                    "on" | "yes" | "true" if std::any::type_name::<T>() == "bool" => "true".to_string(),
+                    "off" | "no" | "false" if std::any::type_name::<T>() == "bool" => "false".to_string(),
+                    _ => s,
+                };
+                s.parse::<T>()
+                    .map_err(|e| SolverError::Option(format!("{key}={s}: {e}")))?
+            }
+            None => default,
+        };
+        self.used.insert(key.to_string(), v.to_string());
+        Ok(v)
+    }
+    /// Errors on any key not taken.
+    pub fn finish(&self) -> Result<(), SolverError> {
+        if let Some((k, v)) = self.given.iter().next() {
+            return Err(SolverError::Option(format!(
+                "unknown option '{k}={v}' (known: {})",
+                self.used.keys().cloned().collect::<Vec<_>>().join(", ")
+            )));
+        }
+        Ok(())
+    }
+    /// The options in effect (given or default), for the run summary.
+    pub fn used(&self) -> &BTreeMap<String, String> {
+        &self.used
+    }
+}
+
+/// A particle method on a scene.
+pub trait Solver<const D: usize> {
+    /// Builds the solver from a scene and options.
+    fn new(scene: &Scene<D>, options: &mut OptionMap) -> Result<Self, SolverError>
+    where
+        Self: Sized;
+    /// Advances one time step.
+    fn step(&mut self) -> Result<StepInfo, SolverError>;
+    /// Current time.
+    fn time(&self) -> f64;
+    /// Steps taken.
+    fn steps(&self) -> u64;
+    /// The particles.
+    fn fields(&self) -> Fields<'_, D>;
+    /// Seconds spent per pass.
+    fn timings(&self) -> &Timings;
+    /// The method's name (`wcsph`, ...).
+    fn name(&self) -> &'static str;
+    /// The smoothing length.
+    fn smoothing_length(&self) -> f64;
+    /// The full state, for a bit-for-bit restart.
+    fn checkpoint(&self) -> Checkpoint<D>;
+    /// Restores a state written by [`checkpoint`](Self::checkpoint) of the same scene and options.
+    fn restore(&mut self, cp: &Checkpoint<D>) -> Result<(), SolverError>;
+    /// Interpolation of the fluid velocity and pressure at a point (Shepard-normalised kernel
+    /// sum over fluid particles); `None` where no fluid particle is within the support.
+    fn probe(&self, x: &crate::particles::Vector<D>) -> Option<Probe<D>>;
+}
+
+/// Interpolated fluid values at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Probe<const D: usize> {
+    /// Velocity.
+    pub v: crate::particles::Vector<D>,
+    /// Pressure.
+    pub p: f64,
+    /// Density.
+    pub rho: f64,
+    /// Kernel sum `sum V W` (below about 0.5 near a free surface).
+    pub shepard: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_take_defaults_and_reject_unknown() {
+        let mut o = OptionMap::parse(&["alpha=0.05".into(), "shifting=on".into()]).unwrap();
+        assert_eq!(o.take("alpha", 0.02).unwrap(), 0.05);
+        assert!(o.take("shifting", false).unwrap());
+        assert_eq!(o.take("delta", 0.1).unwrap(), 0.1);
+        o.finish().unwrap();
+        assert_eq!(o.used().get("delta").unwrap(), "0.1");
+        let mut o2 = OptionMap::parse(&["kernal=x".into()]).unwrap();
+        let _ = o2.take("kernel", 1.0);
+        assert!(o2.finish().unwrap_err().to_string().contains("kernal"));
+        assert!(OptionMap::parse(&["novalue".into()]).is_err());
+        let mut o3 = OptionMap::parse(&["alpha=abc".into()]).unwrap();
+        assert!(o3.take("alpha", 0.1).is_err());
+    }
+
+    #[test]
+    fn timings_accumulate() {
+        let mut t = Timings::default();
+        t.add("a", 1.0);
+        t.add("b", 0.5);
+        t.add("a", 2.0);
+        assert_eq!(t.get("a"), 3.0);
+        assert!(!t.ran("c"));
+        assert_eq!(t.total(), 3.5);
+        let x = t.time("c", || 7);
+        assert_eq!(x, 7);
+        assert!(t.ran("c"));
+    }
+}
