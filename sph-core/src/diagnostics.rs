@@ -59,8 +59,8 @@ pub fn integrals<const D: usize>(
             x3[2] * v3[0] - x3[0] * v3[2],
             x3[0] * v3[1] - x3[1] * v3[0],
         ];
-        for a in 0..3 {
-            out.angular_momentum[a] += m * l[a];
+        for (acc, la) in out.angular_momentum.iter_mut().zip(l) {
+            *acc += m * la;
         }
         out.max_density_deviation = out
             .max_density_deviation
@@ -171,17 +171,21 @@ pub fn check_state<const D: usize>(
     t: f64,
     bounds: &BlowUpBounds<D>,
 ) -> Result<(), BlowUp> {
-    let bad = (0..set.len()).into_par_iter().with_min_len(2048).find_first(|&i| {
-        !set.x[i].iter().all(|c| c.is_finite())
-            || !set.v[i].iter().all(|c| c.is_finite())
-            || !set.rho[i].is_finite()
-            || !set.p[i].is_finite()
-            || (set.rho[i] - bounds.rho0).abs() > bounds.max_density_deviation * bounds.rho0
-            || (0..D).any(|a| {
-                !bounds.periodic[a]
-                    && (set.x[i][a] < bounds.domain_min[a] || set.x[i][a] > bounds.domain_max[a])
-            })
-    });
+    let bad = (0..set.len())
+        .into_par_iter()
+        .with_min_len(2048)
+        .find_first(|&i| {
+            !set.x[i].iter().all(|c| c.is_finite())
+                || !set.v[i].iter().all(|c| c.is_finite())
+                || !set.rho[i].is_finite()
+                || !set.p[i].is_finite()
+                || (set.rho[i] - bounds.rho0).abs() > bounds.max_density_deviation * bounds.rho0
+                || (0..D).any(|a| {
+                    !bounds.periodic[a]
+                        && (set.x[i][a] < bounds.domain_min[a]
+                            || set.x[i][a] > bounds.domain_max[a])
+                })
+        });
     let Some(i) = bad else { return Ok(()) };
     let id = set.id[i];
     let nonfinite = |field: &str, value: f64| BlowUp::NonFinite {
@@ -228,8 +232,20 @@ mod tests {
 
     fn set() -> ParticleSet<2> {
         let mut s = ParticleSet::new();
-        s.push(Vector::<2>::new(1.0, 0.0), Vector::<2>::new(0.0, 2.0), 1.0, 0.0, 2.0);
-        s.push(Vector::<2>::new(0.5, 0.5), Vector::<2>::new(1.0, 0.0), 1.01, 0.0, 1.0);
+        s.push(
+            Vector::<2>::new(1.0, 0.0),
+            Vector::<2>::new(0.0, 2.0),
+            1.0,
+            0.0,
+            2.0,
+        );
+        s.push(
+            Vector::<2>::new(0.5, 0.5),
+            Vector::<2>::new(1.0, 0.0),
+            1.01,
+            0.0,
+            1.0,
+        );
         s
     }
 
@@ -259,12 +275,21 @@ mod tests {
         s.v[1][0] = f64::NAN;
         let e = check_state(&s, 0.1, &b).unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("velocity") && msg.contains("particle 1") && msg.contains("1.0"), "{msg}");
+        assert!(
+            msg.contains("velocity") && msg.contains("particle 1") && msg.contains("1.0"),
+            "{msg}"
+        );
         s.v[1][0] = 0.0;
         s.x[0][1] = 3.0;
-        assert!(matches!(check_state(&s, 0.1, &b), Err(BlowUp::LeftDomain { particle: 0, .. })));
+        assert!(matches!(
+            check_state(&s, 0.1, &b),
+            Err(BlowUp::LeftDomain { particle: 0, .. })
+        ));
         s.x[0][1] = 0.0;
         s.rho[0] = 2.0;
-        assert!(matches!(check_state(&s, 0.1, &b), Err(BlowUp::DensityDeviation { particle: 0, .. })));
+        assert!(matches!(
+            check_state(&s, 0.1, &b),
+            Err(BlowUp::DensityDeviation { particle: 0, .. })
+        ));
     }
 }

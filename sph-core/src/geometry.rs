@@ -135,7 +135,10 @@ mod tests {
         let p = lattice_sphere(c, 1.0, 0.02);
         let area = p.len() as f64 * 0.02 * 0.02;
         // Lattice-point count of a disc: error of order perimeter x dx / 10.
-        assert!((area - std::f64::consts::PI).abs() < 0.01 * std::f64::consts::PI, "area {area}");
+        assert!(
+            (area - std::f64::consts::PI).abs() < 0.01 * std::f64::consts::PI,
+            "area {area}"
+        );
         let sx: f64 = p.iter().map(|q| q[0] - c[0]).sum();
         assert!(sx.abs() < 1e-9);
         assert!(p.iter().all(|q| (q - c).norm() < 1.0));

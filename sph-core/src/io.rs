@@ -94,7 +94,11 @@ pub fn write_snapshot_csv<const D: usize>(
                 rec.push(format!("{v:e}"));
             }
             for n in &named {
-                rec.push(set.scalar(n).map(|f| format!("{:e}", f[i])).unwrap_or_default());
+                rec.push(
+                    set.scalar(n)
+                        .map(|f| format!("{:e}", f[i]))
+                        .unwrap_or_default(),
+                );
             }
             w.write_record(&rec)?;
         }
@@ -133,22 +137,29 @@ pub fn write_vtp<const D: usize>(
         "<Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"{n}\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">"
     );
     let _ = writeln!(out, "<PointData Scalars=\"pressure\" Vectors=\"velocity\">");
-    let vec_array = |out: &mut String, name: &str, get: &dyn Fn(&ParticleSet<D>, usize) -> Vector<D>| {
-        let _ = writeln!(
+    let vec_array =
+        |out: &mut String, name: &str, get: &dyn Fn(&ParticleSet<D>, usize) -> Vector<D>| {
+            let _ = writeln!(
             out,
             "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
         );
-        for (_, s) in sets {
-            for i in 0..s.len() {
-                let p = pad(&get(s, i));
-                let _ = writeln!(out, "{:e} {:e} {:e}", p[0], p[1], p[2]);
+            for (_, s) in sets {
+                for i in 0..s.len() {
+                    let p = pad(&get(s, i));
+                    let _ = writeln!(out, "{:e} {:e} {:e}", p[0], p[1], p[2]);
+                }
             }
-        }
-        let _ = writeln!(out, "</DataArray>");
-    };
+            let _ = writeln!(out, "</DataArray>");
+        };
     let scalar_array =
-        |out: &mut String, name: &str, ty: &str, get: &dyn Fn(ParticleKind, &ParticleSet<D>, usize) -> f64| {
-            let _ = writeln!(out, "<DataArray type=\"{ty}\" Name=\"{name}\" format=\"ascii\">");
+        |out: &mut String,
+         name: &str,
+         ty: &str,
+         get: &dyn Fn(ParticleKind, &ParticleSet<D>, usize) -> f64| {
+            let _ = writeln!(
+                out,
+                "<DataArray type=\"{ty}\" Name=\"{name}\" format=\"ascii\">"
+            );
             for (k, s) in sets {
                 for i in 0..s.len() {
                     let _ = writeln!(out, "{:e}", get(*k, s, i));
@@ -161,14 +172,20 @@ pub fn write_vtp<const D: usize>(
     scalar_array(&mut out, "pressure", "Float64", &|_, s, i| s.p[i]);
     scalar_array(&mut out, "mass", "Float64", &|_, s, i| s.m[i]);
     scalar_array(&mut out, "volume", "Float64", &|_, s, i| s.vol[i]);
-    let _ = writeln!(out, "<DataArray type=\"Int64\" Name=\"id\" format=\"ascii\">");
+    let _ = writeln!(
+        out,
+        "<DataArray type=\"Int64\" Name=\"id\" format=\"ascii\">"
+    );
     for (_, s) in sets {
         for i in 0..s.len() {
             let _ = writeln!(out, "{}", s.id[i]);
         }
     }
     let _ = writeln!(out, "</DataArray>");
-    let _ = writeln!(out, "<DataArray type=\"Int64\" Name=\"kind\" format=\"ascii\">");
+    let _ = writeln!(
+        out,
+        "<DataArray type=\"Int64\" Name=\"kind\" format=\"ascii\">"
+    );
     for (k, s) in sets {
         for _ in 0..s.len() {
             let _ = writeln!(out, "{}", *k as u8);
@@ -179,7 +196,9 @@ pub fn write_vtp<const D: usize>(
     if let Some((_, first)) = sets.first() {
         for (name, _) in &first.scalars {
             if sets.iter().all(|(_, s)| s.scalar(name).is_some()) {
-                scalar_array(&mut out, name, "Float64", &|_, s, i| s.scalar(name).unwrap()[i]);
+                scalar_array(&mut out, name, "Float64", &|_, s, i| {
+                    s.scalar(name).unwrap()[i]
+                });
             }
         }
         for (name, _) in &first.vectors {
@@ -193,12 +212,18 @@ pub fn write_vtp<const D: usize>(
     vec_array(&mut out, "points", &|s, i| s.x[i]);
     let _ = writeln!(out, "</Points>");
     let _ = writeln!(out, "<Verts>");
-    let _ = writeln!(out, "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">");
+    let _ = writeln!(
+        out,
+        "<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">"
+    );
     for i in 0..n {
         let _ = writeln!(out, "{i}");
     }
     let _ = writeln!(out, "</DataArray>");
-    let _ = writeln!(out, "<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">");
+    let _ = writeln!(
+        out,
+        "<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">"
+    );
     for i in 0..n {
         let _ = writeln!(out, "{}", i + 1);
     }
@@ -295,7 +320,10 @@ impl<R: Read> Dec<R> {
     fn len(&mut self) -> std::io::Result<usize> {
         let n = self.u64()?;
         if n > 1 << 34 {
-            return Err(std::io::Error::new(std::io::ErrorKind::InvalidData, "length too large"));
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                "length too large",
+            ));
         }
         Ok(n as usize)
     }
@@ -332,7 +360,9 @@ impl<R: Read> Dec<R> {
         let m = self.f64s()?;
         let vol = self.f64s()?;
         let n = self.len()?;
-        let id = (0..n).map(|_| self.u64().map(|i| i as u32)).collect::<Result<_, _>>()?;
+        let id = (0..n)
+            .map(|_| self.u64().map(|i| i as u32))
+            .collect::<Result<_, _>>()?;
         let ns = self.len()?;
         let mut scalars = Vec::with_capacity(ns);
         for _ in 0..ns {
@@ -454,7 +484,13 @@ mod tests {
         s.add_vector("shift");
         for i in 0..10 {
             let f = i as f64 * 0.1 + 1.0 / 3.0;
-            s.push(Vector::<2>::new(f, f.sin()), Vector::<2>::new(-f, f.exp()), 1000.0 + f, f * 1e3, 0.01);
+            s.push(
+                Vector::<2>::new(f, f.sin()),
+                Vector::<2>::new(-f, f.exp()),
+                1000.0 + f,
+                f * 1e3,
+                0.01,
+            );
             s.scalars[0].1[i] = f.cos();
             s.vectors[0].1[i] = Vector::<2>::new(f.tan(), 1e-300 * f);
         }
@@ -489,7 +525,10 @@ mod tests {
         let back = Checkpoint::<2>::read(&path).unwrap();
         assert_eq!(back, cp);
         assert_eq!(back.value("dt"), Some(1.0 / 7.0));
-        assert!(matches!(Checkpoint::<3>::read(&path), Err(IoError::BadCheckpoint { .. })));
+        assert!(matches!(
+            Checkpoint::<3>::read(&path),
+            Err(IoError::BadCheckpoint { .. })
+        ));
         std::fs::write(&path, b"garbage").unwrap();
         assert!(Checkpoint::<2>::read(&path).is_err());
         let _ = std::fs::remove_dir_all(dir);
@@ -510,10 +549,15 @@ mod tests {
             };
             let close = rest[tag_end..].find("</DataArray>").unwrap() + tag_end;
             let body = &rest[tag_end + 1..close];
-            let vals: Vec<f64> = body.split_whitespace().map(|t| t.parse().unwrap()).collect();
+            let vals: Vec<f64> = body
+                .split_whitespace()
+                .map(|t| t.parse().unwrap())
+                .collect();
             out.push((
                 attr("Name").unwrap_or_default(),
-                attr("NumberOfComponents").map(|c| c.parse().unwrap()).unwrap_or(1),
+                attr("NumberOfComponents")
+                    .map(|c| c.parse().unwrap())
+                    .unwrap_or(1),
                 vals,
             ));
             rest = &rest[close + 12..];
@@ -528,13 +572,32 @@ mod tests {
         let f = sample();
         let mut w = ParticleSet::<2>::new();
         w.add_scalar("psi", 0.0);
-        w.push(Vector::<2>::new(-0.1, 0.0), Vector::zeros(), 1000.0, 5.0, 0.01);
-        write_vtp(&path, &[(ParticleKind::Fluid, &f), (ParticleKind::Wall, &w)]).unwrap();
+        w.push(
+            Vector::<2>::new(-0.1, 0.0),
+            Vector::zeros(),
+            1000.0,
+            5.0,
+            0.01,
+        );
+        write_vtp(
+            &path,
+            &[(ParticleKind::Fluid, &f), (ParticleKind::Wall, &w)],
+        )
+        .unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.starts_with("<?xml"));
         // Tags balance.
-        for tag in ["VTKFile", "PolyData", "Piece", "PointData", "Points", "Verts", "DataArray"] {
-            let open = text.matches(&format!("<{tag} ")).count() + text.matches(&format!("<{tag}>")).count();
+        for tag in [
+            "VTKFile",
+            "PolyData",
+            "Piece",
+            "PointData",
+            "Points",
+            "Verts",
+            "DataArray",
+        ] {
+            let open = text.matches(&format!("<{tag} ")).count()
+                + text.matches(&format!("<{tag}>")).count();
             let close = text.matches(&format!("</{tag}>")).count();
             assert_eq!(open, close, "{tag}");
         }
@@ -545,7 +608,19 @@ mod tests {
             assert_eq!(vals.len(), n * comp, "array {name}");
         }
         let names: Vec<_> = arrays.iter().map(|a| a.0.as_str()).collect();
-        for want in ["velocity", "density", "pressure", "mass", "volume", "id", "kind", "psi", "points", "connectivity", "offsets"] {
+        for want in [
+            "velocity",
+            "density",
+            "pressure",
+            "mass",
+            "volume",
+            "id",
+            "kind",
+            "psi",
+            "points",
+            "connectivity",
+            "offsets",
+        ] {
             assert!(names.contains(&want), "missing {want}");
         }
         let p = &arrays.iter().find(|a| a.0 == "pressure").unwrap().2;
@@ -554,7 +629,11 @@ mod tests {
         assert_eq!(pts[30], -0.1);
 
         let csv_path = dir.join("snap.csv");
-        write_snapshot_csv(&csv_path, &[(ParticleKind::Fluid, &f), (ParticleKind::Wall, &w)]).unwrap();
+        write_snapshot_csv(
+            &csv_path,
+            &[(ParticleKind::Fluid, &f), (ParticleKind::Wall, &w)],
+        )
+        .unwrap();
         let mut r = csv::Reader::from_path(&csv_path).unwrap();
         assert_eq!(r.headers().unwrap().len(), 2 + 2 + 2 + 4 + 1);
         assert_eq!(r.records().count(), n);

@@ -210,7 +210,10 @@ pub struct Kernel<K: KernelShape, const D: usize> {
 impl<K: KernelShape, const D: usize> Kernel<K, D> {
     /// A kernel of smoothing length `h`.
     pub fn new(h: f64) -> Self {
-        assert!(h > 0.0 && h.is_finite(), "smoothing length must be positive, got {h}");
+        assert!(
+            h > 0.0 && h.is_finite(),
+            "smoothing length must be positive, got {h}"
+        );
         let inv_h = 1.0 / h;
         Self {
             h,
@@ -376,7 +379,11 @@ mod tests {
             (2, integral::<K, 2>()),
             (3, integral::<K, 3>()),
         ] {
-            assert!((val - 1.0).abs() < 1e-6, "{} in {d}D integrates to {val}", K::NAME);
+            assert!(
+                (val - 1.0).abs() < 1e-6,
+                "{} in {d}D integrates to {val}",
+                K::NAME
+            );
         }
         fn grad_fd<K: KernelShape, const D: usize>() {
             let k = Kernel::<K, D>::new(1.3);

@@ -14,6 +14,9 @@
 //! | [`io`] | CSV, VTK (.vtp), checkpoints |
 //! | [`solver`] | the `Solver` trait, options, timings |
 
+// `!(x > 0.0)` is deliberate throughout: it is true for NaN as well.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod diagnostics;
 pub mod eos;
 pub mod geometry;

@@ -15,7 +15,7 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum GridError {
     /// A periodic axis shorter than three search radii would alias images.
-    #[error("periodic axis {axis} has length {length} < 3 x cell size {cell}: the domain is too short for the kernel support")]
+    #[error("periodic axis {axis} has length {length}, too short for the search radius {cell} (needs about 2.5 radii)")]
     PeriodTooShort {
         /// Axis index.
         axis: usize,
@@ -54,17 +54,34 @@ pub struct GridSpec<const D: usize> {
     periodic: [bool; D],
     length: Vector<D>,
     any_periodic: bool,
+    /// Cells searched on each side of a query cell.
+    reach: usize,
 }
 
 impl<const D: usize> GridSpec<D> {
-    /// A grid over `[min, max]` whose cells are at least `min_cell` wide on every axis.
-    /// On periodic axes `[min, max)` is the period and the cells divide it exactly.
+    /// A grid over `[min, max]` that answers queries of radius up to `radius`. On periodic
+    /// axes `[min, max)` is the period and the cells divide it exactly. In 1D and 2D the
+    /// cells are half the radius (a 5-cell stencil visits about 30% fewer candidates than a
+    /// 3-cell one); in 3D they are the radius.
     pub fn new(
         min: Vector<D>,
         max: Vector<D>,
-        min_cell: f64,
+        radius: f64,
         periodic: [bool; D],
     ) -> Result<Self, GridError> {
+        Self::with_reach(min, max, radius, periodic, if D <= 2 { 2 } else { 1 })
+    }
+
+    /// A grid with cells of `radius / reach` (at least), searched `reach` cells each side.
+    pub fn with_reach(
+        min: Vector<D>,
+        max: Vector<D>,
+        radius: f64,
+        periodic: [bool; D],
+        reach: usize,
+    ) -> Result<Self, GridError> {
+        assert!(reach >= 1);
+        let min_cell = radius / reach as f64;
         let mut dims = [1usize; D];
         let mut cell = Vector::<D>::zeros();
         for a in 0..D {
@@ -78,11 +95,11 @@ impl<const D: usize> GridSpec<D> {
             }
             if periodic[a] {
                 let n = (l / min_cell).floor() as usize;
-                if n < 3 {
+                if n < 2 * reach + 1 {
                     return Err(GridError::PeriodTooShort {
                         axis: a,
                         length: l,
-                        cell: min_cell,
+                        cell: radius,
                     });
                 }
                 dims[a] = n;
@@ -108,6 +125,7 @@ impl<const D: usize> GridSpec<D> {
             periodic,
             length: max - min,
             any_periodic: periodic.iter().any(|&p| p),
+            reach,
         })
     }
 
@@ -119,9 +137,9 @@ impl<const D: usize> GridSpec<D> {
     pub fn cell_size(&self) -> Vector<D> {
         self.cell
     }
-    /// Smallest cell width: the largest search radius the grid answers.
+    /// The largest search radius the grid answers.
     pub fn max_radius(&self) -> f64 {
-        self.cell.min()
+        self.cell.min() * self.reach as f64
     }
     /// Periodic axes.
     pub fn periodic(&self) -> [bool; D] {
@@ -145,9 +163,11 @@ impl<const D: usize> GridSpec<D> {
     pub fn cell_coords(&self, x: &Vector<D>) -> [usize; D] {
         let mut c = [0usize; D];
         for a in 0..D {
-            let f = ((x[a] - self.origin[a]) * self.inv_cell[a]).floor();
+            let f = (x[a] - self.origin[a]) * self.inv_cell[a];
+            // floor without a libm call (the baseline x86-64 target has no roundsd).
+            let t = f as i64;
+            let i = t - ((t as f64) > f) as i64;
             let n = self.dims[a] as i64;
-            let i = f as i64;
             c[a] = if self.periodic[a] {
                 i.rem_euclid(n) as usize
             } else {
@@ -324,7 +344,9 @@ impl<const D: usize> CellList<D> {
     /// Calls `f(j, x_i - x_j, |x_i - x_j|)` for every indexed point j with distance below
     /// `radius` from `xi` (including j = i itself at distance 0 when xi is indexed).
     /// `xs` are the current positions of the indexed set (they may have moved since the
-    /// build by less than the skin). `radius` must not exceed the cell size.
+    /// build by less than the skin, and are not wrapped between builds). `radius` must not
+    /// exceed [`GridSpec::max_radius`]. For sums prefer [`fold_neighbours`](Self::fold_neighbours),
+    /// whose accumulator stays in registers.
     #[inline(always)]
     pub fn for_each_neighbour<F: FnMut(usize, Vector<D>, f64)>(
         &self,
@@ -333,54 +355,100 @@ impl<const D: usize> CellList<D> {
         radius: f64,
         mut f: F,
     ) {
+        self.fold_neighbours(xi, xs, radius, (), |(), j, d, r| f(j, d, r))
+    }
+
+    /// Folds `f(acc, j, x_i - x_j, |x_i - x_j|)` over the neighbours of `xi` within `radius`
+    /// (see [`for_each_neighbour`](Self::for_each_neighbour)). Periodic images are handled per
+    /// run of cells by shifting `xi`, so the inner loop has no branch but the distance test.
+    #[inline(always)]
+    pub fn fold_neighbours<T, F: FnMut(T, usize, Vector<D>, f64) -> T>(
+        &self,
+        xi: &Vector<D>,
+        xs: &[Vector<D>],
+        radius: f64,
+        init: T,
+        mut f: F,
+    ) -> T {
         debug_assert!(radius <= self.spec.max_radius() * (1.0 + 1e-12));
         let r2 = radius * radius;
-        let spec = &self.spec;
-        let visit = |f: &mut F, k: usize, j: usize| {
-            let mut d = xi - xs[j];
-            spec.minimum_image(&mut d);
-            let d2 = d.norm_squared();
-            if d2 < r2 {
-                let _ = k;
-                f(j, d, d2.sqrt());
-            }
-        };
         if self.direct {
-            self.for_each_run(xi, |lo, hi| {
-                for k in lo..hi {
-                    visit(&mut f, k, k);
+            self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
+                for (k, xj) in xs[lo..hi].iter().enumerate() {
+                    let d = xq - xj;
+                    let d2 = d.norm_squared();
+                    if d2 < r2 {
+                        acc = f(acc, lo + k, d, d2.sqrt());
+                    }
                 }
-            });
+                acc
+            })
         } else {
             let order = &self.order;
-            self.for_each_run(xi, |lo, hi| {
-                for k in lo..hi {
-                    visit(&mut f, k, order[k] as usize);
+            self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
+                for &j in &order[lo..hi] {
+                    let j = j as usize;
+                    let d = xq - xs[j];
+                    let d2 = d.norm_squared();
+                    if d2 < r2 {
+                        acc = f(acc, j, d, d2.sqrt());
+                    }
                 }
-            });
+                acc
+            })
         }
     }
 
-    /// Calls `run(lo, hi)` for each contiguous run of sorted points in the cells around `xi`.
+    /// Folds `run(acc, lo, hi, xq)` over each contiguous run of sorted points in the cells
+    /// within reach of `xi`, with `xq` = `xi` shifted by the periodic image offset of that run.
     #[inline(always)]
-    fn for_each_run<R: FnMut(usize, usize)>(&self, xi: &Vector<D>, mut run: R) {
+    fn fold_runs<T, R: FnMut(T, usize, usize, Vector<D>) -> T>(
+        &self,
+        xi: &Vector<D>,
+        mut acc: T,
+        mut run: R,
+    ) -> T {
         let spec = &self.spec;
-        let c = spec.cell_coords(xi);
-        let rows = 3usize.pow((D - 1) as u32);
+        // The query point is brought into the box on periodic axes (it may have drifted out
+        // since the last wrap), so that its cell and the run shifts agree.
+        let mut xi = *xi;
+        if spec.any_periodic {
+            for a in 0..D {
+                if spec.periodic[a] {
+                    if xi[a] < spec.origin[a] {
+                        xi[a] += spec.length[a];
+                    } else if xi[a] >= spec.origin[a] + spec.length[a] {
+                        xi[a] -= spec.length[a];
+                    }
+                }
+            }
+        }
+        let c = spec.cell_coords(&xi);
+        let reach = spec.reach as i64;
+        let width = (2 * reach + 1) as usize;
+        let rows = width.pow((D - 1) as u32);
         'rows: for r in 0..rows {
-            // Row offsets on axes 1..D from the base-3 digits of r.
+            // Row offsets on axes 1..D from the base-`width` digits of r.
             let mut row_index = 0usize;
             let mut rr = r;
             let mut stride = spec.dims[0];
+            let mut xq = xi;
             for a in 1..D {
-                let o = (rr % 3) as i64 - 1;
-                rr /= 3;
+                let o = (rr % width) as i64 - reach;
+                rr /= width;
                 let n = spec.dims[a] as i64;
                 let mut ca = c[a] as i64 + o;
-                if spec.periodic[a] {
-                    ca = ca.rem_euclid(n);
-                } else if ca < 0 || ca >= n {
-                    continue 'rows;
+                if ca < 0 || ca >= n {
+                    if !spec.periodic[a] {
+                        continue 'rows;
+                    }
+                    if ca < 0 {
+                        ca += n;
+                        xq[a] += spec.length[a];
+                    } else {
+                        ca -= n;
+                        xq[a] -= spec.length[a];
+                    }
                 }
                 row_index += ca as usize * stride;
                 stride *= spec.dims[a];
@@ -388,25 +456,22 @@ impl<const D: usize> CellList<D> {
             let n0 = spec.dims[0] as i64;
             let c0 = c[0] as i64;
             let start = |cell: i64| self.cell_start[row_index + cell as usize] as usize;
-            if spec.periodic[0] {
-                // dims >= 3: the three cells are distinct; split where the row wraps.
-                let lo = c0 - 1;
-                let hi = c0 + 1;
-                if lo < 0 {
-                    run(start(n0 - 1), start(n0));
-                    run(start(0), start(hi + 1));
-                } else if hi >= n0 {
-                    run(start(lo), start(n0));
-                    run(start(0), start(0 + 1));
-                } else {
-                    run(start(lo), start(hi + 1));
-                }
+            let (lo, hi) = (c0 - reach, c0 + reach);
+            if spec.periodic[0] && lo < 0 {
+                let mut xw = xq;
+                xw[0] += spec.length[0];
+                acc = run(acc, start(n0 + lo), start(n0), xw);
+                acc = run(acc, start(0), start(hi + 1), xq);
+            } else if spec.periodic[0] && hi >= n0 {
+                let mut xw = xq;
+                xw[0] -= spec.length[0];
+                acc = run(acc, start(lo), start(n0), xq);
+                acc = run(acc, start(0), start(hi - n0 + 1), xw);
             } else {
-                let lo = (c0 - 1).max(0);
-                let hi = (c0 + 1).min(n0 - 1);
-                run(start(lo), start(hi + 1));
+                acc = run(acc, start(lo.max(0)), start(hi.min(n0 - 1) + 1), xq);
             }
         }
+        acc
     }
 }
 
@@ -584,7 +649,7 @@ mod tests {
     fn short_period_is_an_error() {
         let e = GridSpec::<2>::new(
             Vector::<2>::zeros(),
-            Vector::<2>::new(0.25, 1.0),
+            Vector::<2>::new(0.2, 1.0),
             0.1,
             [true, false],
         );
@@ -593,9 +658,13 @@ mod tests {
 
     #[test]
     fn skin_tracker_triggers_after_half_skin() {
-        let spec =
-            GridSpec::<2>::new(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), 0.2, [true, true])
-                .unwrap();
+        let spec = GridSpec::<2>::new(
+            Vector::<2>::zeros(),
+            Vector::<2>::new(1.0, 1.0),
+            0.2,
+            [true, true],
+        )
+        .unwrap();
         let mut t = SkinTracker::new(0.02);
         let mut x = vec![Vector::<2>::new(0.995, 0.5)];
         assert!(t.needs_rebuild(&x, &spec));

@@ -18,9 +18,7 @@ pub fn kernel_sum<K: KernelShape, const D: usize>(
 ) {
     let h = kernel.support();
     par_gather(out, |i, o| {
-        let mut s = 0.0;
-        list.for_each_neighbour(&xq[i], xs, h, |j, _d, r| s += vol[j] * kernel.w(r));
-        *o = s;
+        *o = list.fold_neighbours(&xq[i], xs, h, 0.0, |s, j, _d, r| s + vol[j] * kernel.w(r));
     });
 }
 
@@ -75,7 +73,10 @@ mod tests {
 
     fn lattice<const D: usize>(n: usize) -> (Vec<Vector<D>>, f64) {
         let dx = 1.0 / n as f64;
-        (lattice_box(Vector::<D>::zeros(), Vector::<D>::from_element(1.0), dx), dx)
+        (
+            lattice_box(Vector::<D>::zeros(), Vector::<D>::from_element(1.0), dx),
+            dx,
+        )
     }
 
     fn interior<const D: usize>(x: &Vector<D>, margin: f64) -> bool {
@@ -105,7 +106,11 @@ mod tests {
         let margin = kernel.support() + 1e-9;
         for (x, s) in xs.iter().zip(&sum) {
             if interior(x, margin) {
-                assert!((s - 1.0).abs() < unity_tol, "{} {D}D: sum V W = {s}", K::NAME);
+                assert!(
+                    (s - 1.0).abs() < unity_tol,
+                    "{} {D}D: sum V W = {s}",
+                    K::NAME
+                );
             }
         }
         // Linear field: the corrected gradient is exact everywhere, boundaries included.
@@ -116,7 +121,11 @@ mod tests {
         let mut g = vec![Vector::<D>::zeros(); xs.len()];
         corrected_gradient(&xs, &vol, &f, &l, &list, &kernel, &mut g);
         for gi in &g {
-            assert!((gi - a).norm() < 1e-10, "{} {D}D gradient {gi:?} vs {a:?}", K::NAME);
+            assert!(
+                (gi - a).norm() < 1e-10,
+                "{} {D}D gradient {gi:?} vs {a:?}",
+                K::NAME
+            );
         }
     }
 

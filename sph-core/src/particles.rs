@@ -72,7 +72,8 @@ impl<const D: usize> ParticleSet<D> {
         if let Some(k) = self.scalar_index(name) {
             return k;
         }
-        self.scalars.push((name.to_string(), vec![value; self.len()]));
+        self.scalars
+            .push((name.to_string(), vec![value; self.len()]));
         self.scalars.len() - 1
     }
 
@@ -93,7 +94,8 @@ impl<const D: usize> ParticleSet<D> {
 
     /// A named scalar field.
     pub fn scalar(&self, name: &str) -> Option<&[f64]> {
-        self.scalar_index(name).map(|k| self.scalars[k].1.as_slice())
+        self.scalar_index(name)
+            .map(|k| self.scalars[k].1.as_slice())
     }
 
     /// A named scalar field, mutable.

@@ -135,7 +135,7 @@ impl<const D: usize> Scene<D> {
         if !self.fluid.is_consistent() || !self.walls.is_consistent() {
             return Err(bad("particle fields of unequal length".into()));
         }
-        if self.physics.walls != !self.walls.is_empty() {
+        if self.physics.walls == self.walls.is_empty() {
             return Err(bad(format!(
                 "physics.walls = {} but the scene has {} wall particles",
                 self.physics.walls,
@@ -244,7 +244,11 @@ mod tests {
         assert!(e.to_string().contains("particle 3"), "{e}");
         let mut s3 = s.clone();
         s3.fluid.rho[0] = f64::NAN;
-        assert!(s3.validate().unwrap_err().to_string().contains("particle 0"));
+        assert!(s3
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("particle 0"));
         let mut s4 = s;
         s4.physics.walls = true;
         assert!(s4.validate().unwrap_err().to_string().contains("wall"));

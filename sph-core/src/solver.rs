@@ -148,8 +148,12 @@ impl OptionMap {
         let v = match self.given.remove(key) {
             Some(s) => {
                 let s = match s.as_str() {
-                    "on" | "yes" | "true" if std::any::type_name::<T>() == "bool" => "true".to_string(),
-                    "off" | "no" | "false" if std::any::type_name::<T>() == "bool" => "false".to_string(),
+                    "on" | "yes" | "true" if std::any::type_name::<T>() == "bool" => {
+                        "true".to_string()
+                    }
+                    "off" | "no" | "false" if std::any::type_name::<T>() == "bool" => {
+                        "false".to_string()
+                    }
                     _ => s,
                 };
                 s.parse::<T>()
