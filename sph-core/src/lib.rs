@@ -6,6 +6,7 @@
 //! | [`particles`] | structure-of-arrays particle sets and their reordering |
 //! | [`neighbours`] | cell-linked lists, periodic minimum image, Verlet skin, parallel gather |
 //! | [`scene`] | scenes: domain, particles, walls, physics switches |
+//! | [`boundary`] | wall particles: Adami pressure extrapolation, no-slip / free-slip |
 //! | [`geometry`] | lattice fills (box, sphere, polygon), wall layers |
 //! | [`operators`] | kernel sums, renormalised gradients |
 //! | [`eos`] | Tait and linear equations of state |
@@ -17,6 +18,7 @@
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod boundary;
 pub mod diagnostics;
 pub mod eos;
 pub mod geometry;

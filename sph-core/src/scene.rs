@@ -13,6 +13,8 @@ pub struct Physics<const D: usize> {
     pub viscosity: Option<f64>,
     /// Whether the scene has solid walls (wall particles).
     pub walls: bool,
+    /// Tangential condition at the walls.
+    pub wall_slip: crate::boundary::WallSlip,
     /// Whether the fluid has a free surface.
     pub free_surface: bool,
     /// Periodic axes.
@@ -27,6 +29,7 @@ impl<const D: usize> Default for Physics<D> {
             gravity: None,
             viscosity: None,
             walls: false,
+            wall_slip: crate::boundary::WallSlip::NoSlip,
             free_surface: false,
             periodic: [false; D],
             body_force: None,

@@ -186,8 +186,10 @@ pub trait Solver<const D: usize> {
     fn new(scene: &Scene<D>, options: &mut OptionMap) -> Result<Self, SolverError>
     where
         Self: Sized;
-    /// Advances one time step.
+    /// Advances one time step (never past the end time, if one is set).
     fn step(&mut self) -> Result<StepInfo, SolverError>;
+    /// Sets the time the run must land on exactly: the last step is shortened to reach it.
+    fn set_end_time(&mut self, t_end: f64);
     /// Current time.
     fn time(&self) -> f64;
     /// Steps taken.

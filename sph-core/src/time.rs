@@ -1,6 +1,12 @@
 //! Time-step limits (acoustic CFL, viscous diffusion, body force; Monaghan 1992, Morris et al.
-//! 1997) and the integrators every method can use: symplectic kick-drift-kick (Leapfrog,
-//! velocity Verlet), midpoint predictor-corrector (Monaghan 1989) and Heun's RK2.
+//! 1997) and the integrators every method can use: predict-evaluate-correct with one rate
+//! evaluation per step (the midpoint rule whose predictor reuses the previous step's rates,
+//! as PySPH's PECIntegrator), the two-evaluation midpoint predictor-corrector (Monaghan 1989)
+//! and Heun's RK2.
+//!
+//! A kick-drift-kick leapfrog is not offered: with the density as a kicked variable it
+//! integrates the acoustic (rho, v) pair by forward-Euler half steps and is unstable at
+//! CFL 0.25 (measured on Taylor-Green, N = 50: blow-up at t = 0.4).
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -87,10 +93,11 @@ pub trait Integrable {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum Integrator {
-    /// Kick-drift-kick (velocity Verlet): second order, symplectic, one rate evaluation per step
-    /// (rates at the end of a step are reused at the start of the next).
+    /// Predict-evaluate-correct: `y* = y_n + dt/2 f_prev`, evaluate `f(y*)` at the midpoint,
+    /// `y_{n+1} = y_n + dt f(y*)`. One rate evaluation per step; the rates on exit are the
+    /// midpoint ones, reused by the next predictor.
     #[default]
-    Symplectic,
+    Pec,
     /// Midpoint predictor-corrector: second order, two evaluations.
     PredictorCorrector,
     /// Heun's method (RK2): second order, two evaluations.
@@ -101,21 +108,24 @@ impl Integrator {
     /// Command-line name.
     pub fn name(self) -> &'static str {
         match self {
-            Integrator::Symplectic => "symplectic",
+            Integrator::Pec => "pec",
             Integrator::PredictorCorrector => "predictor-corrector",
             Integrator::Rk2 => "rk2",
         }
     }
 
-    /// Advances `sys` from `t` by `dt`. On entry the rates must be those of the current
-    /// state (`eval_rates(t)` already called); on exit they are those of the new state.
+    /// Advances `sys` from `t` by `dt`. On entry the rates must have been evaluated (on the
+    /// first step: at the current state); on exit they are those of the new state (PEC: of the
+    /// last midpoint).
     pub fn step<S: Integrable>(self, sys: &mut S, t: f64, dt: f64) -> Result<(), S::Error> {
         match self {
-            Integrator::Symplectic => {
+            Integrator::Pec => {
+                sys.store();
                 sys.kick(0.5 * dt, false);
-                sys.drift(dt, false);
-                sys.eval_rates(t + dt)?;
-                sys.kick(0.5 * dt, false);
+                sys.drift(0.5 * dt, false);
+                sys.eval_rates(t + 0.5 * dt)?;
+                sys.drift(dt, true);
+                sys.kick(dt, true);
             }
             Integrator::PredictorCorrector => {
                 sys.store();
@@ -152,11 +162,11 @@ impl FromStr for Integrator {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
-            "symplectic" | "kdk" | "verlet" => Ok(Integrator::Symplectic),
+            "pec" => Ok(Integrator::Pec),
             "predictor-corrector" | "pc" => Ok(Integrator::PredictorCorrector),
             "rk2" | "heun" => Ok(Integrator::Rk2),
             _ => Err(format!(
-                "unknown integrator '{s}' (known: symplectic, predictor-corrector, rk2)"
+                "unknown integrator '{s}' (known: pec, predictor-corrector, rk2)"
             )),
         }
     }
@@ -215,7 +225,7 @@ mod tests {
     #[test]
     fn integrators_are_second_order() {
         for i in [
-            Integrator::Symplectic,
+            Integrator::Pec,
             Integrator::PredictorCorrector,
             Integrator::Rk2,
         ] {

@@ -1,11 +1,32 @@
-//! wcsph: weakly compressible SPH (work in progress).
-use sph_core::{OptionMap, Scene, Solver, SolverError};
+//! wcsph: weakly compressible SPH.
+//!
+//! - Continuity with the delta-SPH diffusive term and renormalised density gradient
+//!   (Antuono, Colagrossi, Marrone & Molteni 2010; Antuono et al. 2012), Tait or linear EOS.
+//! - Momentum with the symmetric pressure gradient, Monaghan (1992) artificial viscosity and
+//!   the laminar viscosity of Morris, Fox & Zhu (1997).
+//! - Walls as dummy particles with extrapolated pressure (Adami, Hu & Adams 2012), in sph-core.
+//! - Particle shifting (Lind et al. 2012; Sun et al. 2017, delta-plus-SPH) with the
+//!   free-surface treatment (Marrone et al. 2010 detection).
+//! - Velocity-divergence cleaning (Tricco & Price 2012).
+//!
+//! Build a solver with [`new_solver`]; options are listed in [`options::WcsphOptions`].
 
-/// Builds a WCSPH solver for a scene, with `--opt` options (kernel monomorphised inside).
+pub mod options;
+pub mod solver;
+
+pub use options::WcsphOptions;
+pub use solver::Wcsph;
+use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
+
+/// Builds a WCSPH solver for a scene from `--opt` options (the kernel shape is chosen at run
+/// time and monomorphised inside). `options` records the values used, defaults included.
 pub fn new_solver<const D: usize>(
     scene: &Scene<D>,
     options: &mut OptionMap,
 ) -> Result<Box<dyn Solver<D> + Send>, SolverError> {
-    let _ = (scene, options);
-    Err(SolverError::Unsupported("wcsph is being written".into()))
+    let opts = WcsphOptions::from_map(options, scene)?;
+    with_kernel!(opts.kernel, K => {
+        let s: Box<dyn Solver<D> + Send> = Box::new(Wcsph::<K, D>::with_options(scene, opts)?);
+        Ok(s)
+    })
 }

@@ -1,0 +1,114 @@
+//! WCSPH options (`--opt key=value`), with their defaults.
+
+use sph_core::time::Integrator;
+use sph_core::{KernelChoice, OptionMap, Scene, SolverError};
+
+/// Which equation of state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EosChoice {
+    /// Tait, gamma = 7.
+    Tait,
+    /// Linear.
+    Linear,
+}
+
+impl std::str::FromStr for EosChoice {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "tait" => Ok(Self::Tait),
+            "linear" => Ok(Self::Linear),
+            _ => Err(format!("unknown eos '{s}' (known: tait, linear)")),
+        }
+    }
+}
+
+impl std::fmt::Display for EosChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Tait => "tait",
+            Self::Linear => "linear",
+        })
+    }
+}
+
+/// Every WCSPH option in effect for a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WcsphOptions {
+    /// Kernel shape (`kernel`).
+    pub kernel: KernelChoice,
+    /// Smoothing length over particle spacing (`hdx`).
+    pub hdx: f64,
+    /// delta-SPH diffusion coefficient, 0 to switch off (`delta`).
+    pub delta: f64,
+    /// Monaghan artificial viscosity alpha, 0 to switch off (`alpha`).
+    pub alpha: f64,
+    /// Particle shifting (`shifting`).
+    pub shifting: bool,
+    /// Shifting strength: the displacement per step is `coeff h U dt |grad C|` (`shift_coeff`;
+    /// Sun et al. 2017 use 4).
+    pub shift_coeff: f64,
+    /// Correct velocity and density for the shift by a Taylor step (`shift_correct`).
+    pub shift_correct: bool,
+    /// Transport-velocity formulation (`tvf`, Adami et al. 2013).
+    pub tvf: bool,
+    /// Velocity-divergence cleaning (`cleaning`, Tricco & Price 2012).
+    pub cleaning: bool,
+    /// Cleaning damping sigma (`cleaning_sigma`).
+    pub cleaning_sigma: f64,
+    /// Equation of state (`eos`).
+    pub eos: EosChoice,
+    /// Time integrator (`integrator`).
+    pub integrator: Integrator,
+    /// Acoustic CFL number (`cfl`).
+    pub cfl: f64,
+    /// Verlet skin in units of the kernel support, 0 to rebuild every evaluation (`skin`).
+    pub skin: f64,
+    /// Largest allowed |rho - rho0| / rho0 before the run is declared blown up (`max_density_deviation`).
+    pub max_density_deviation: f64,
+}
+
+impl WcsphOptions {
+    /// Takes the WCSPH keys from `opts` (defaults depend on the scene: no artificial
+    /// viscosity when the scene is viscous), rejecting unknown keys.
+    pub fn from_map<const D: usize>(opts: &mut OptionMap, scene: &Scene<D>) -> Result<Self, SolverError> {
+        let viscous = scene.physics.viscosity.is_some_and(|nu| nu > 0.0);
+        let o = Self {
+            kernel: opts.take("kernel", KernelChoice::WendlandC2)?,
+            hdx: opts.take("hdx", 1.3)?,
+            delta: opts.take("delta", 0.1)?,
+            alpha: opts.take("alpha", if viscous { 0.0 } else { 0.02 })?,
+            shifting: opts.take("shifting", false)?,
+            shift_coeff: opts.take("shift_coeff", 4.0)?,
+            shift_correct: opts.take("shift_correct", false)?,
+            tvf: opts.take("tvf", false)?,
+            cleaning: opts.take("cleaning", false)?,
+            cleaning_sigma: opts.take("cleaning_sigma", 1.0)?,
+            eos: opts.take("eos", EosChoice::Tait)?,
+            integrator: opts.take("integrator", Integrator::Pec)?,
+            cfl: opts.take("cfl", 0.25)?,
+            skin: opts.take("skin", 0.0)?,
+            max_density_deviation: opts.take("max_density_deviation", 0.3)?,
+        };
+        opts.finish()?;
+        let bad = |m: String| Err(SolverError::Option(m));
+        if !(o.hdx > 0.5 && o.hdx < 4.0) {
+            return bad(format!("hdx={} outside (0.5, 4)", o.hdx));
+        }
+        if !(o.delta >= 0.0) || !(o.alpha >= 0.0) || !(o.shift_coeff >= 0.0) {
+            return bad("delta, alpha and shift_coeff must be >= 0".into());
+        }
+        if !(o.cfl > 0.0 && o.cfl <= 1.0) {
+            return bad(format!("cfl={} outside (0, 1]", o.cfl));
+        }
+        if !(o.skin >= 0.0 && o.skin < 1.0) {
+            return bad(format!("skin={} outside [0, 1)", o.skin));
+        }
+        if o.tvf {
+            return Err(SolverError::Unsupported(
+                "tvf (transport velocity) is not implemented in wcsph yet; use shifting=on".into(),
+            ));
+        }
+        Ok(o)
+    }
+}

@@ -1,0 +1,949 @@
+//! The WCSPH solver: state, the passes of one rate evaluation, integration and restart.
+//!
+//! Passes (each runs only when the scene or the options need it, and is timed by name):
+//! `neighbours` (wrap, cell sort), `eos`, `walls` (Adami et al. 2012 extrapolation),
+//! `geometry` (renormalisation matrix and density gradient for delta-SPH, free-surface
+//! detection, shifting), `rates` (continuity + delta term, pressure, viscosities, cleaning),
+//! `integrate`, `diagnostics` (blow-up checks).
+
+use crate::options::{EosChoice, WcsphOptions};
+use nalgebra::SMatrix;
+use sph_core::boundary::{extrapolate_wall_state, WallSlip, WallState};
+use sph_core::diagnostics::{check_state, BlowUp, BlowUpBounds};
+use sph_core::eos::EquationOfState;
+use sph_core::io::Checkpoint;
+use sph_core::neighbours::{par_gather, SkinTracker};
+use sph_core::particles::{permute_field, PermuteScratch};
+use sph_core::solver::Probe;
+use sph_core::time::{Integrable, StepLimits};
+use sph_core::{
+    CellList, Fields, GridSpec, Kernel, KernelShape, OptionMap, ParticleSet, Scene, Solver,
+    SolverError, StepInfo, Timings, Vector,
+};
+
+type Mat<const D: usize> = SMatrix<f64, D, D>;
+
+/// Per-particle output of the geometry pass.
+#[derive(Clone, Copy, Debug)]
+struct Geometry<const D: usize> {
+    /// Renormalised density gradient (delta-SPH).
+    grad_rho: Vector<D>,
+    /// Shifting velocity (displacement per unit time).
+    shift: Vector<D>,
+    /// Rate corrections for the shift, `(u_s . grad) v` and `u_s . grad rho`: the particle
+    /// moves with `v + u_s`, so its values change at the convective rate of the shift.
+    shift_dv: Vector<D>,
+    shift_drho: f64,
+    /// Smallest eigenvalue of the moment matrix (1 inside, below 0.55 on a free surface).
+    lambda: f64,
+}
+
+impl<const D: usize> Default for Geometry<D> {
+    fn default() -> Self {
+        Self {
+            grad_rho: Vector::zeros(),
+            shift: Vector::zeros(),
+            shift_dv: Vector::zeros(),
+            shift_drho: 0.0,
+            lambda: 1.0,
+        }
+    }
+}
+
+/// Per-particle rates.
+#[derive(Clone, Copy, Debug)]
+struct Rates<const D: usize> {
+    a: Vector<D>,
+    drho: f64,
+    dpsi: f64,
+}
+
+impl<const D: usize> Default for Rates<D> {
+    fn default() -> Self {
+        Self {
+            a: Vector::zeros(),
+            drho: 0.0,
+            dpsi: 0.0,
+        }
+    }
+}
+
+/// Name of the divergence-cleaning scalar field in the fluid set.
+const PSI: &str = "psi";
+/// Free-surface thresholds on the smallest moment eigenvalue (Marrone et al. 2010).
+const LAMBDA_SURFACE: f64 = 0.55;
+const LAMBDA_NEAR: f64 = 0.9;
+
+/// Weakly compressible SPH with delta-SPH diffusion, for kernel shape `K` in `D` dimensions.
+pub struct Wcsph<K: KernelShape, const D: usize> {
+    opts: WcsphOptions,
+    kernel: Kernel<K, D>,
+    eos: EquationOfState,
+    accel: Option<Vector<D>>,
+    nu: f64,
+    slip: WallSlip,
+    free_surface: bool,
+    has_walls: bool,
+    u_ref: f64,
+    c0: f64,
+    limits: StepLimits,
+    bounds: BlowUpBounds<D>,
+
+    fluid: ParticleSet<D>,
+    walls: ParticleSet<D>,
+    stored: ParticleSet<D>,
+    fluid_list: CellList<D>,
+    wall_list: CellList<D>,
+    skin: SkinTracker<D>,
+    scratch: PermuteScratch<D>,
+
+    geometry: Vec<Geometry<D>>,
+    geometry_tmp: Vec<Geometry<D>>,
+    rates: Vec<Rates<D>>,
+    rates_tmp: Vec<Rates<D>>,
+    wall_state: Vec<WallState<D>>,
+    rates_valid: bool,
+
+    time: f64,
+    steps: u64,
+    dt: f64,
+    dt_first: f64,
+    end_time: Option<f64>,
+    timings: Timings,
+}
+
+impl<K: KernelShape, const D: usize> Wcsph<K, D> {
+    /// Builds the solver with parsed options.
+    pub fn with_options(scene: &Scene<D>, opts: WcsphOptions) -> Result<Self, SolverError> {
+        scene.validate()?;
+        let h = opts.hdx * scene.dx;
+        let kernel = Kernel::<K, D>::new(h);
+        let p_b = scene.background_pressure;
+        let eos = match opts.eos {
+            EosChoice::Tait => EquationOfState::tait(scene.rho0, scene.c0, p_b),
+            EosChoice::Linear => EquationOfState::linear(scene.rho0, scene.c0, p_b),
+        };
+        let radius = kernel.support() * (1.0 + opts.skin);
+        let spec = GridSpec::new(
+            scene.domain_min,
+            scene.domain_max,
+            radius,
+            scene.physics.periodic,
+        )?;
+        // The state follows from the scene's pressure through this solver's EOS; each particle
+        // keeps the volume the scene gave it.
+        let mut fluid = scene.fluid.clone();
+        for i in 0..fluid.len() {
+            let vol = fluid.m[i] / fluid.rho[i];
+            fluid.rho[i] = eos.density(fluid.p[i]);
+            fluid.m[i] = fluid.rho[i] * vol;
+            fluid.vol[i] = vol;
+        }
+        if opts.cleaning {
+            fluid.add_scalar(PSI, 0.0);
+        }
+        let mut walls = scene.walls.clone();
+        for w in 0..walls.len() {
+            walls.vol[w] = walls.m[w] / walls.rho[w];
+        }
+        let mut wall_list = CellList::new(spec.clone());
+        let mut scratch = PermuteScratch::default();
+        if !walls.is_empty() {
+            wall_list.build_and_sort(&mut walls, &mut scratch);
+        }
+        let n = fluid.len();
+        let skin = SkinTracker::new(opts.skin * kernel.support());
+        let mut s = Self {
+            limits: StepLimits {
+                cfl: opts.cfl,
+                ..StepLimits::default()
+            },
+            kernel,
+            eos,
+            accel: scene.physics.acceleration(),
+            nu: scene.physics.viscosity.unwrap_or(0.0),
+            slip: scene.physics.wall_slip,
+            free_surface: scene.physics.free_surface,
+            has_walls: scene.physics.walls,
+            u_ref: scene.u_ref.max(scene.max_initial_speed()),
+            c0: scene.c0,
+            bounds: BlowUpBounds::from_scene(scene, opts.max_density_deviation),
+            fluid,
+            walls,
+            stored: ParticleSet::new(),
+            fluid_list: CellList::new(spec),
+            wall_list,
+            skin,
+            scratch,
+            geometry: vec![Geometry::default(); n],
+            geometry_tmp: Vec::with_capacity(n),
+            rates: vec![Rates::default(); n],
+            rates_tmp: Vec::with_capacity(n),
+            wall_state: Vec::new(),
+            rates_valid: false,
+            time: 0.0,
+            steps: 0,
+            dt: 0.0,
+            dt_first: 0.0,
+            end_time: None,
+            timings: Timings::default(),
+            opts,
+        };
+        s.wall_state = vec![
+            WallState {
+                p: 0.0,
+                rho: s.eos.rho0(),
+                v_visc: Vector::zeros(),
+                wetted: false,
+            };
+            s.walls.len()
+        ];
+        Ok(s)
+    }
+
+    /// The options in effect.
+    pub fn options(&self) -> &WcsphOptions {
+        &self.opts
+    }
+
+    /// Whether the geometry pass is needed.
+    fn needs_geometry(&self) -> bool {
+        self.opts.delta > 0.0 || self.opts.shifting
+    }
+
+    /// Clears the geometry outputs that the rates read, when the geometry pass does not run.
+    fn clear_geometry(&mut self) {
+        self.geometry.fill(Geometry::default());
+    }
+
+    /// Wraps periodic positions and rebuilds the fluid cell list when the skin requires it,
+    /// reordering the fluid (and the stored state) into cell order.
+    fn refresh_neighbours(&mut self) {
+        let spec = self.fluid_list.spec().clone();
+        if !self.skin.needs_rebuild(&self.fluid.x, &spec) {
+            return;
+        }
+        for x in &mut self.fluid.x {
+            spec.wrap(x);
+        }
+        // The stored state is not wrapped: blends use the minimum image.
+        let stored_live = self.stored.len() == self.fluid.len();
+        self.fluid_list.build(&self.fluid.x);
+        let order = self.fluid_list.order();
+        if !order.iter().enumerate().all(|(i, &k)| i as u32 == k) {
+            self.fluid.permute(order, &mut self.scratch);
+            if stored_live {
+                self.stored.permute(order, &mut self.scratch);
+            }
+            // Rates and shifts travel with their particles (the symplectic kick reuses them).
+            permute_field(&mut self.rates, order, &mut self.rates_tmp);
+            permute_field(&mut self.geometry, order, &mut self.geometry_tmp);
+        }
+        self.fluid_list.mark_sorted();
+        self.skin.record(&self.fluid.x);
+    }
+
+    /// Pressure from density, and the volume `m / rho`.
+    fn eos_pass(&mut self) {
+        use rayon::prelude::*;
+        let eos = self.eos;
+        let f = &mut self.fluid;
+        f.p.par_iter_mut()
+            .zip(f.vol.par_iter_mut())
+            .zip(f.rho.par_iter().zip(f.m.par_iter()))
+            .with_min_len(1024)
+            .for_each(|((p, vol), (rho, m))| {
+                *p = eos.pressure(*rho);
+                *vol = m / rho;
+            });
+    }
+
+    fn walls_pass(&mut self) {
+        extrapolate_wall_state(
+            &self.walls,
+            &self.fluid,
+            &self.fluid_list,
+            &self.kernel,
+            &self.eos,
+            self.accel,
+            self.walls.vector("a"),
+            self.slip,
+            &mut self.wall_state,
+        );
+        for (w, s) in self.wall_state.iter().enumerate() {
+            self.walls.p[w] = s.p;
+            self.walls.rho[w] = s.rho;
+        }
+    }
+
+    /// Renormalised density gradient, free-surface indicator and shifting velocity, from one
+    /// sweep over the neighbours.
+    fn geometry_pass(&mut self) {
+        let k = &self.kernel;
+        let h = k.h;
+        let support = k.support();
+        let f = &self.fluid;
+        let w = &self.walls;
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        let shifting = self.opts.shifting;
+        let correct = shifting && self.opts.shift_correct;
+        let need_grad_rho = self.opts.delta > 0.0 || correct;
+        let free_surface = self.free_surface;
+        // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, with the anti-pairing weight
+        // 1 + R (W / W(dx))^n, R = 0.2, n = 4.
+        let w_dx = k.w(h / self.opts.hdx);
+        let shift_scale = self.opts.shift_coeff * h * self.u_ref;
+        // A shift never moves a particle faster than the flow's reference speed.
+        let max_shift_speed = self.u_ref.max(1e-12);
+        par_gather(&mut self.geometry, |i, out| {
+            let xi = f.x[i];
+            let (rho_i, v_i) = (f.rho[i], f.v[i]);
+            // (moment matrix, raw density gradient, kernel-gradient sum, raw velocity gradient)
+            type Acc<const D: usize> = (Mat<D>, Vector<D>, Vector<D>, Mat<D>);
+            let zero: Acc<D> = (Mat::zeros(), Vector::zeros(), Vector::zeros(), Mat::zeros());
+            let pair = |(m, g, c, gv): Acc<D>,
+                        vol: f64,
+                        rho_j: f64,
+                        v_j: &Vector<D>,
+                        d: Vector<D>,
+                        r: f64|
+             -> Acc<D> {
+                let grad = d * k.f_ij(r);
+                let m = m - (grad * vol) * d.transpose();
+                let g = if need_grad_rho {
+                    g + grad * (vol * (rho_j - rho_i))
+                } else {
+                    g
+                };
+                let c = if shifting {
+                    let q = k.w(r) / w_dx;
+                    let q2 = q * q;
+                    c + grad * (vol * (1.0 + 0.2 * q2 * q2))
+                } else {
+                    c
+                };
+                let gv = if correct {
+                    gv + ((v_j - v_i) * vol) * grad.transpose()
+                } else {
+                    gv
+                };
+                (m, g, c, gv)
+            };
+            let (m_f, g, c, gv) = fl.fold_neighbours(&xi, &f.x, support, zero, |acc, j, d, r| {
+                pair(acc, f.vol[j], f.rho[j], &f.v[j], d, r)
+            });
+            let (m_all, c) = if has_walls {
+                let (mw, _, cw, _) =
+                    wl.fold_neighbours(&xi, &w.x, support, zero, |acc, j, d, r| {
+                        pair(acc, w.vol[j], w.rho[j], &w.v[j], d, r)
+                    });
+                (m_f + mw, c + cw)
+            } else {
+                (m_f, c)
+            };
+            let l_f = m_f.try_inverse();
+            let grad_rho = if need_grad_rho {
+                l_f.map_or(g, |l| l * g)
+            } else {
+                Vector::zeros()
+            };
+            let lambda = if free_surface {
+                min_eigenvalue(&m_all)
+            } else {
+                1.0
+            };
+            let mut shift = Vector::<D>::zeros();
+            if shifting && lambda > 0.2 {
+                shift = -c * shift_scale;
+                if free_surface && lambda < LAMBDA_NEAR {
+                    // Near a free surface only the tangential part is kept; the normal is the
+                    // outward direction of decreasing kernel sum.
+                    let gc = m_all.try_inverse().map_or(c, |l| l * c);
+                    let nn = gc.norm();
+                    if nn > 0.0 {
+                        let n = -gc / nn;
+                        shift -= n * n.dot(&shift);
+                    }
+                    if lambda < LAMBDA_SURFACE {
+                        shift *= 0.5;
+                    }
+                }
+                let s = shift.norm();
+                if s > max_shift_speed {
+                    shift *= max_shift_speed / s;
+                }
+            }
+            let (shift_dv, shift_drho) = if correct {
+                let grad_v = l_f.map_or(gv, |l| gv * l.transpose());
+                (grad_v * shift, shift.dot(&grad_rho))
+            } else {
+                (Vector::zeros(), 0.0)
+            };
+            *out = Geometry {
+                grad_rho,
+                shift,
+                shift_dv,
+                shift_drho,
+                lambda,
+            };
+        });
+    }
+
+    /// Continuity with the delta term, pressure gradient, artificial and laminar viscosity,
+    /// body forces, wall interactions and divergence cleaning.
+    fn rates_pass(&mut self) {
+        let k = &self.kernel;
+        let h = k.h;
+        let support = k.support();
+        let eta2 = 0.01 * h * h;
+        let f = &self.fluid;
+        let w = &self.walls;
+        let ws = &self.wall_state;
+        let geo = &self.geometry;
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        let delta_coef = self.opts.delta * h * self.c0;
+        let delta = self.opts.delta > 0.0;
+        let alpha = self.opts.alpha;
+        let nu = self.nu;
+        let viscous = nu > 0.0;
+        let free_slip = self.slip == WallSlip::FreeSlip;
+        let c0 = self.c0;
+        let eos = self.eos;
+        let accel = self.accel;
+        let psi = if self.opts.cleaning {
+            f.scalar(PSI)
+        } else {
+            None
+        };
+        let ch2 = c0 * c0;
+        let sigma = self.opts.cleaning_sigma;
+        par_gather(&mut self.rates, |i, out| {
+            let (xi, vi, rho_i, p_i) = (f.x[i], f.v[i], f.rho[i], f.p[i]);
+            let po_i = p_i / (rho_i * rho_i);
+            let c_i = eos.sound_speed(rho_i);
+            let psi_i = psi.map_or(0.0, |s| s[i] / (rho_i * rho_i));
+            let gr_i = geo[i].grad_rho;
+            // (acceleration, div-v sum, delta sum, psi rate)
+            type Acc<const D: usize> = (Vector<D>, f64, f64, f64);
+            let zero: Acc<D> = (Vector::zeros(), 0.0, 0.0, 0.0);
+            let (mut a, div, dsum, dpsi) =
+                fl.fold_neighbours(&xi, &f.x, support, zero, |(a, div, dsum, dpsi), j, d, r| {
+                    let fr = k.f_ij(r);
+                    let grad = d * fr;
+                    let (m_j, rho_j, v_j) = (f.m[j], f.rho[j], f.v[j]);
+                    let vol_j = m_j / rho_j;
+                    let vij = vi - v_j;
+                    let vdotg = vij.dot(&grad);
+                    let mut coef = -m_j * (po_i + f.p[j] / (rho_j * rho_j));
+                    let vr = vij.dot(&d);
+                    if alpha > 0.0 && vr < 0.0 {
+                        let mu = h * vr / (r * r + eta2);
+                        let c_bar = 0.5 * (c_i + eos.sound_speed(rho_j));
+                        coef += m_j * alpha * c_bar * mu / (0.5 * (rho_i + rho_j));
+                    }
+                    let mut a = a + grad * coef;
+                    if viscous {
+                        let s = m_j * nu * (rho_i + rho_j) / (rho_i * rho_j) * fr * r * r
+                            / (r * r + eta2);
+                        a += vij * s;
+                    }
+                    let dsum = if delta {
+                        let psi_ij =
+                            -d * (2.0 * (rho_j - rho_i) / (r * r + eta2)) - (gr_i + geo[j].grad_rho);
+                        dsum + vol_j * psi_ij.dot(&grad)
+                    } else {
+                        dsum
+                    };
+                    let dpsi = if let Some(ps) = psi {
+                        a -= grad * (m_j * (psi_i + ps[j] / (rho_j * rho_j)));
+                        dpsi + ch2 * m_j * vdotg
+                    } else {
+                        dpsi
+                    };
+                    (a, div + vol_j * vdotg, dsum, dpsi)
+                });
+            let mut div = div;
+            if has_walls {
+                let (aw, divw) = wl.fold_neighbours(
+                    &xi,
+                    &w.x,
+                    support,
+                    (Vector::<D>::zeros(), 0.0),
+                    |(a, div), j, d, r| {
+                        let fr = k.f_ij(r);
+                        let grad = d * fr;
+                        let st = &ws[j];
+                        let rho_w = st.rho;
+                        let vol_w = w.vol[j];
+                        let m_w = rho_w * vol_w;
+                        let mut coef = -m_w * (po_i + st.p / (rho_w * rho_w));
+                        let v_rel = vi - st.v_visc;
+                        let vr = v_rel.dot(&d);
+                        if alpha > 0.0 && vr < 0.0 {
+                            let mu = h * vr / (r * r + eta2);
+                            coef += m_w * alpha * c0 * mu / (0.5 * (rho_i + rho_w));
+                        }
+                        let mut a = a + grad * coef;
+                        if viscous && !free_slip {
+                            let s = m_w * nu * (rho_i + rho_w) / (rho_i * rho_w) * fr * r * r
+                                / (r * r + eta2);
+                            a += v_rel * s;
+                        }
+                        (a, div + vol_w * (vi - w.v[j]).dot(&grad))
+                    },
+                );
+                a += aw;
+                div += divw;
+            }
+            if let Some(g) = accel {
+                a += g;
+            }
+            let psi_raw = psi.map_or(0.0, |s| s[i]);
+            let gi = &geo[i];
+            *out = Rates {
+                a: a + gi.shift_dv,
+                drho: rho_i * div + delta_coef * dsum + gi.shift_drho,
+                dpsi: dpsi - sigma * c0 * psi_raw / h,
+            };
+        });
+    }
+
+    /// The time step from the current state and rates, shortened to land on the end time.
+    fn next_dt(&self) -> Result<f64, SolverError> {
+        let (vmax, amax, rhomax) = self
+            .fluid
+            .v
+            .iter()
+            .zip(&self.rates)
+            .zip(&self.fluid.rho)
+            .fold((0.0f64, 0.0f64, 0.0f64), |(v, a, r), ((vi, ri), rho)| {
+                (v.max(vi.norm_squared()), a.max(ri.a.norm_squared()), r.max(*rho))
+            });
+        let c = self.eos.sound_speed(rhomax).max(self.c0);
+        let (mut dt, limit) = self
+            .limits
+            .dt(self.kernel.h, c + vmax.sqrt(), self.nu, amax.sqrt());
+        if let Some(t_end) = self.end_time {
+            let left = t_end - self.time;
+            if left > 0.0 && dt > left {
+                dt = left;
+            } else if left > 0.0 && dt > 0.5 * left && dt < left {
+                // Split the remainder in two equal steps rather than leave a sliver.
+                dt = 0.5 * left;
+            }
+        }
+        let floor = 1e-6 * self.dt_first;
+        if self.dt_first > 0.0 && dt < floor && self.end_time.is_none_or(|t| t - self.time > floor)
+        {
+            return Err(BlowUp::StepCollapse {
+                dt,
+                min_dt: floor,
+                time: self.time,
+                cause: format!("{limit:?} limit"),
+            }
+            .into());
+        }
+        if !(dt > 0.0) || !dt.is_finite() {
+            return Err(BlowUp::StepCollapse {
+                dt,
+                min_dt: floor,
+                time: self.time,
+                cause: format!("{limit:?} limit gave a non-positive step"),
+            }
+            .into());
+        }
+        Ok(dt)
+    }
+}
+
+/// Smallest eigenvalue of a symmetric matrix (closed form in 1D and 2D).
+fn min_eigenvalue<const D: usize>(m: &Mat<D>) -> f64 {
+    match D {
+        1 => m[(0, 0)],
+        2 => {
+            let (a, b, d) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+            let tr = 0.5 * (a + d);
+            let det = a * d - b * b;
+            tr - (tr * tr - det).max(0.0).sqrt()
+        }
+        _ => {
+            // Cyclic Jacobi rotations on the symmetric part (converges in a few sweeps).
+            let mut a = (m + m.transpose()) * 0.5;
+            for _ in 0..8 {
+                let mut off = 0.0;
+                for p in 0..D {
+                    for q in p + 1..D {
+                        let apq = a[(p, q)];
+                        off += apq * apq;
+                        if apq.abs() < 1e-300 {
+                            continue;
+                        }
+                        let theta = 0.5 * (a[(q, q)] - a[(p, p)]) / apq;
+                        let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                        let t = if theta == 0.0 { 1.0 } else { t };
+                        let c = 1.0 / (t * t + 1.0).sqrt();
+                        let sn = t * c;
+                        let mut rot = Mat::<D>::identity();
+                        rot[(p, p)] = c;
+                        rot[(q, q)] = c;
+                        rot[(p, q)] = sn;
+                        rot[(q, p)] = -sn;
+                        a = rot.transpose() * a * rot;
+                    }
+                }
+                if off < 1e-30 {
+                    break;
+                }
+            }
+            (0..D).map(|k| a[(k, k)]).fold(f64::INFINITY, f64::min)
+        }
+    }
+}
+
+impl<K: KernelShape, const D: usize> Integrable for Wcsph<K, D> {
+    type Error = SolverError;
+
+    fn eval_rates(&mut self, _t: f64) -> Result<(), SolverError> {
+        let mut timings = std::mem::take(&mut self.timings);
+        timings.time("neighbours", || self.refresh_neighbours());
+        timings.time("eos", || self.eos_pass());
+        if self.has_walls {
+            timings.time("walls", || self.walls_pass());
+        }
+        if self.needs_geometry() {
+            timings.time("geometry", || self.geometry_pass());
+        }
+        timings.time("rates", || self.rates_pass());
+        self.timings = timings;
+        Ok(())
+    }
+
+    fn store(&mut self) {
+        self.stored.clone_from(&self.fluid);
+    }
+
+    fn kick(&mut self, dt: f64, from_stored: bool) {
+        let psi_k = self.fluid.scalar_index(PSI);
+        let rates = &self.rates;
+        if from_stored {
+            let base = &self.stored;
+            for i in 0..rates.len() {
+                self.fluid.v[i] = base.v[i] + rates[i].a * dt;
+                self.fluid.rho[i] = base.rho[i] + rates[i].drho * dt;
+            }
+            if let Some(k) = psi_k {
+                for i in 0..rates.len() {
+                    self.fluid.scalars[k].1[i] = base.scalars[k].1[i] + rates[i].dpsi * dt;
+                }
+            }
+        } else {
+            for (i, r) in rates.iter().enumerate() {
+                self.fluid.v[i] += r.a * dt;
+                self.fluid.rho[i] += r.drho * dt;
+            }
+            if let Some(k) = psi_k {
+                for (i, r) in rates.iter().enumerate() {
+                    self.fluid.scalars[k].1[i] += r.dpsi * dt;
+                }
+            }
+        }
+    }
+
+    fn drift(&mut self, dt: f64, from_stored: bool) {
+        let geo = &self.geometry;
+        let shifting = self.opts.shifting;
+        for i in 0..self.fluid.len() {
+            let base = if from_stored {
+                self.stored.x[i]
+            } else {
+                self.fluid.x[i]
+            };
+            let mut u = self.fluid.v[i];
+            if shifting {
+                u += geo[i].shift;
+            }
+            self.fluid.x[i] = base + u * dt;
+        }
+    }
+
+    fn blend_with_stored(&mut self, a: f64) {
+        let b = 1.0 - a;
+        let psi_k = self.fluid.scalar_index(PSI);
+        let spec = self.fluid_list.spec();
+        for i in 0..self.fluid.len() {
+            let x0 = self.stored.x[i];
+            self.fluid.x[i] = x0 + spec.displacement(&self.fluid.x[i], &x0) * b;
+            self.fluid.v[i] = self.stored.v[i] * a + self.fluid.v[i] * b;
+            self.fluid.rho[i] = self.stored.rho[i] * a + self.fluid.rho[i] * b;
+            if let Some(k) = psi_k {
+                self.fluid.scalars[k].1[i] =
+                    self.stored.scalars[k].1[i] * a + self.fluid.scalars[k].1[i] * b;
+            }
+        }
+    }
+}
+
+impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
+    fn new(scene: &Scene<D>, options: &mut OptionMap) -> Result<Self, SolverError> {
+        let opts = WcsphOptions::from_map(options, scene)?;
+        Self::with_options(scene, opts)
+    }
+
+    fn step(&mut self) -> Result<StepInfo, SolverError> {
+        if !self.rates_valid {
+            self.eval_rates(self.time)?;
+            self.rates_valid = true;
+        }
+        let dt = self.next_dt()?;
+        if self.dt_first == 0.0 {
+            self.dt_first = dt;
+        }
+        let t0 = std::time::Instant::now();
+        let before = self.timings.clone();
+        self.opts.integrator.step(self, self.time, dt)?;
+        // Integration time is what the step took beyond the rate passes.
+        let passes = self.timings.total() - before.total();
+        self.timings
+            .add("integrate", (t0.elapsed().as_secs_f64() - passes).max(0.0));
+        self.dt = dt;
+        self.time += dt;
+        if self.end_time.is_some_and(|t| (t - self.time).abs() < 1e-12 * t.max(1.0)) {
+            self.time = self.end_time.unwrap_or(self.time);
+        }
+        self.steps += 1;
+        let (fluid, time, bounds) = (&self.fluid, self.time, &self.bounds);
+        self.timings
+            .time("diagnostics", || check_state(fluid, time, bounds))?;
+        Ok(StepInfo {
+            step: self.steps,
+            time: self.time,
+            dt,
+            iterations: 0,
+        })
+    }
+
+    fn set_end_time(&mut self, t_end: f64) {
+        self.end_time = Some(t_end);
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn fields(&self) -> Fields<'_, D> {
+        Fields {
+            fluid: &self.fluid,
+            walls: &self.walls,
+        }
+    }
+
+    fn timings(&self) -> &Timings {
+        &self.timings
+    }
+
+    fn name(&self) -> &'static str {
+        "wcsph"
+    }
+
+    fn smoothing_length(&self) -> f64 {
+        self.kernel.h
+    }
+
+    fn checkpoint(&self) -> Checkpoint<D> {
+        let n = self.fluid.len();
+        let mut a = Vec::with_capacity(n * D);
+        let mut shift = Vec::with_capacity(n * D);
+        for i in 0..n {
+            a.extend(self.rates[i].a.iter());
+            shift.extend(self.geometry[i].shift.iter());
+        }
+        Checkpoint {
+            time: self.time,
+            step: self.steps,
+            fluid: self.fluid.clone(),
+            walls: self.walls.clone(),
+            values: vec![
+                ("dt".into(), self.dt),
+                ("dt_first".into(), self.dt_first),
+                ("rates_valid".into(), self.rates_valid as u8 as f64),
+            ],
+            arrays: vec![
+                ("a".into(), a),
+                ("drho".into(), self.rates.iter().map(|r| r.drho).collect()),
+                ("dpsi".into(), self.rates.iter().map(|r| r.dpsi).collect()),
+                ("shift".into(), shift),
+                (
+                    "grad_rho".into(),
+                    self.geometry
+                        .iter()
+                        .flat_map(|g| g.grad_rho.iter().copied().collect::<Vec<_>>())
+                        .collect(),
+                ),
+            ],
+        }
+    }
+
+    fn restore(&mut self, cp: &Checkpoint<D>) -> Result<(), SolverError> {
+        let n = cp.fluid.len();
+        let bad = |m: &str| SolverError::Option(format!("checkpoint does not fit this run: {m}"));
+        if cp.walls.len() != self.walls.len() {
+            return Err(bad("wall count differs"));
+        }
+        let get = |name: &str, len: usize| -> Result<&[f64], SolverError> {
+            cp.array(name)
+                .filter(|a| a.len() == len)
+                .ok_or_else(|| bad(name))
+        };
+        let (a, drho, dpsi, shift, grad_rho) = (
+            get("a", n * D)?,
+            get("drho", n)?,
+            get("dpsi", n)?,
+            get("shift", n * D)?,
+            get("grad_rho", n * D)?,
+        );
+        self.fluid = cp.fluid.clone();
+        self.walls = cp.walls.clone();
+        self.time = cp.time;
+        self.steps = cp.step;
+        self.dt = cp.value("dt").unwrap_or(0.0);
+        self.dt_first = cp.value("dt_first").unwrap_or(0.0);
+        self.rates_valid = cp.value("rates_valid").unwrap_or(0.0) != 0.0;
+        let vec_at = |s: &[f64], i: usize| Vector::<D>::from_fn(|c, _| s[i * D + c]);
+        self.rates = (0..n)
+            .map(|i| Rates {
+                a: vec_at(a, i),
+                drho: drho[i],
+                dpsi: dpsi[i],
+            })
+            .collect();
+        self.geometry = (0..n)
+            .map(|i| Geometry {
+                grad_rho: vec_at(grad_rho, i),
+                shift: vec_at(shift, i),
+                ..Geometry::default()
+            })
+            .collect();
+        self.stored = ParticleSet::new();
+        self.skin = SkinTracker::new(self.skin.skin());
+        // The saved fluid is in the cell order of its last evaluation; re-index it (a
+        // reordering, if any, carries the rates along).
+        self.refresh_neighbours();
+        if self.has_walls {
+            self.wall_list.build_and_sort(&mut self.walls, &mut self.scratch);
+        }
+        Ok(())
+    }
+
+    fn probe(&self, x: &Vector<D>) -> Option<Probe<D>> {
+        let k = &self.kernel;
+        let f = &self.fluid;
+        let (sw, sv, sp, sr) = self.fluid_list.fold_neighbours(
+            x,
+            &f.x,
+            k.support(),
+            (0.0, Vector::<D>::zeros(), 0.0, 0.0),
+            |(sw, sv, sp, sr), j, _d, r| {
+                let wv = f.vol[j] * k.w(r);
+                (sw + wv, sv + f.v[j] * wv, sp + f.p[j] * wv, sr + f.rho[j] * wv)
+            },
+        );
+        (sw > 0.0).then(|| Probe {
+            v: sv / sw,
+            p: sp / sw,
+            rho: sr / sw,
+            shepard: sw,
+        })
+    }
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_core::geometry::lattice_box;
+    use sph_core::kernel::{QuinticSpline, WendlandC2};
+    use sph_core::scene::fluid_from_positions;
+    use sph_core::Physics;
+    use std::f64::consts::PI;
+
+    /// The Taylor-Green field on a periodic lattice, with background pressure `pb`.
+    fn taylor_green(n: usize, pb: f64, nu: f64) -> Scene<2> {
+        let dx = 1.0 / n as f64;
+        let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), dx);
+        let fluid = fluid_from_positions(&pts, dx, 1.0, tg_velocity, |x| {
+            pb - 0.25 * ((4.0 * PI * x[0]).cos() + (4.0 * PI * x[1]).cos())
+        });
+        Scene {
+            name: "tg".into(),
+            domain_min: Vector::<2>::zeros(),
+            domain_max: Vector::<2>::new(1.0, 1.0),
+            dx,
+            rho0: 1.0,
+            c0: 10.0,
+            background_pressure: pb,
+            u_ref: 1.0,
+            physics: Physics {
+                viscosity: Some(nu),
+                periodic: [true, true],
+                ..Default::default()
+            },
+            fluid,
+            walls: ParticleSet::new(),
+            t_end: 1.0,
+        }
+    }
+
+    fn tg_velocity(x: &Vector<2>) -> Vector<2> {
+        let (a, b) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
+        Vector::<2>::new(-a.cos() * b.sin(), a.sin() * b.cos())
+    }
+
+    /// Lagrangian acceleration of the Taylor-Green field at t = 0: b u + (u . grad) u.
+    fn tg_acceleration(x: &Vector<2>, nu: f64) -> Vector<2> {
+        let b = -8.0 * PI * PI * nu;
+        let (a1, a2) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
+        let u = tg_velocity(x);
+        // (u.grad)u = -grad p / rho with p = -(cos 2a1 + cos 2a2) / 4.
+        let conv = Vector::<2>::new(
+            -PI * (2.0 * a1).sin(),
+            -PI * (2.0 * a2).sin(),
+        );
+        u * b + conv
+    }
+
+    fn rates_error<K: KernelShape>(n: usize, opts: &[&str]) -> (f64, f64) {
+        let nu = 0.01;
+        let scene = taylor_green(n, 0.0, nu);
+        let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
+        let mut s = Wcsph::<K, 2>::with_options(&scene, o).unwrap();
+        s.eval_rates(0.0).unwrap();
+        let (mut ea, mut na, mut ed) = (0.0f64, 0.0f64, 0.0f64);
+        for i in 0..s.fluid.len() {
+            let ex = tg_acceleration(&s.fluid.x[i], nu);
+            ea = ea.max((s.rates[i].a - ex).norm());
+            na = na.max(ex.norm());
+            ed = ed.max(s.rates[i].drho.abs());
+        }
+        (ea / na, ed)
+    }
+
+    #[test]
+    fn taylor_green_rates_match_the_exact_acceleration() {
+        // Exact to the kernel's truncation error: the pressure gradient and viscous term of
+        // the initial field against b u + (u . grad) u, and a zero density rate (div u = 0).
+        let (e1, d1) = rates_error::<QuinticSpline>(40, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+        let (e2, d2) = rates_error::<QuinticSpline>(80, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+        println!("accel rel err {e1:.3e} -> {e2:.3e}, drho {d1:.3e} -> {d2:.3e}");
+        assert!(e1 < 0.03 && e2 < e1 * 0.6, "acceleration error {e1} -> {e2}");
+        assert!(d1 < 1e-2 && d2 < d1, "density rate {d1} -> {d2}");
+        let (e3, _) = rates_error::<WendlandC2>(40, &["delta=0.1"]);
+        assert!(e3 < 0.05, "wendland acceleration error {e3}");
+    }
+}
