@@ -22,6 +22,16 @@ pub trait KernelShape: Copy + Send + Sync + Default + 'static {
     fn f(q: f64, dim: usize) -> f64;
     /// Derivative `df/dq`.
     fn df(q: f64, dim: usize) -> f64;
+    /// `(df/dq) / q`, finite at q = 0 for shapes whose derivative vanishes linearly there
+    /// (override with a division-free form where one exists).
+    #[inline(always)]
+    fn df_over_q(q: f64, dim: usize) -> f64 {
+        if q > 1e-12 {
+            Self::df(q, dim) / q
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Cubic B-spline (M4), support 2h.
@@ -65,6 +75,17 @@ impl KernelShape for CubicSpline {
         } else if q < 2.0 {
             let t = 2.0 - q;
             -0.75 * t * t
+        } else {
+            0.0
+        }
+    }
+    #[inline(always)]
+    fn df_over_q(q: f64, _dim: usize) -> f64 {
+        if q < 1.0 {
+            -3.0 + 2.25 * q
+        } else if q < 2.0 {
+            let t = 2.0 - q;
+            -0.75 * t * t / q
         } else {
             0.0
         }
@@ -152,6 +173,18 @@ impl KernelShape for WendlandC2 {
             -5.0 * q * t * t * t
         }
     }
+    #[inline(always)]
+    fn df_over_q(q: f64, dim: usize) -> f64 {
+        if q >= 2.0 {
+            return 0.0;
+        }
+        let t = 1.0 - 0.5 * q;
+        if dim == 1 {
+            -3.0 * t * t
+        } else {
+            -5.0 * t * t * t
+        }
+    }
 }
 
 impl KernelShape for WendlandC4 {
@@ -192,6 +225,21 @@ impl KernelShape for WendlandC4 {
             // -3 t^5 (35/12 q^2 + 3q + 1) + t^6 (35/6 q + 3) = -(35/3) q t^5 (1 + 2.5 q) / ... computed directly
             let t5 = t * t * t * t * t;
             -3.0 * t5 * (35.0 / 12.0 * q * q + 3.0 * q + 1.0) + t5 * t * (35.0 / 6.0 * q + 3.0)
+        }
+    }
+    #[inline(always)]
+    fn df_over_q(q: f64, dim: usize) -> f64 {
+        if q >= 2.0 {
+            return 0.0;
+        }
+        let t = 1.0 - 0.5 * q;
+        let t4 = t * t * t * t;
+        if dim == 1 {
+            // df/dq = -3.5 q t^4 (1 + 2q)
+            -3.5 * t4 * (1.0 + 2.0 * q)
+        } else {
+            // df/dq = -(14/3) q t^5 (1 + 2.5q)
+            -14.0 / 3.0 * t4 * t * (1.0 + 2.5 * q)
         }
     }
 }
@@ -247,14 +295,11 @@ impl<K: KernelShape, const D: usize> Kernel<K, D> {
             SVector::zeros()
         }
     }
-    /// `F(r) = (1/r) dW/dr`, the scalar with grad W = F r_ij (zero at r = 0).
+    /// `F(r) = (1/r) dW/dr`, the scalar with grad W = F r_ij (finite at r = 0, where
+    /// r_ij = 0 makes the gradient vanish).
     #[inline(always)]
     pub fn f_ij(&self, r: f64) -> f64 {
-        if r > 1e-12 * self.h {
-            self.dw_dr(r) / r
-        } else {
-            0.0
-        }
+        self.norm * self.inv_h * self.inv_h * K::df_over_q(r * self.inv_h, D)
     }
     /// Name of the shape.
     pub fn name(&self) -> &'static str {
@@ -403,6 +448,13 @@ mod tests {
                 assert_eq!(k.w(r), 0.0, "{} not zero at r={r}", K::NAME);
                 assert_eq!(k.dw_dr(r), 0.0, "{} gradient not zero at r={r}", K::NAME);
             }
+            // F = (dW/dr) / r.
+            for r in [0.05, 0.7, 1.3, 2.2, 3.5] {
+                let f = k.f_ij(r);
+                let ex = k.dw_dr(r) / r;
+                assert!((f - ex).abs() < 1e-12 * (1.0 + ex.abs()), "{} F({r}) {f} vs {ex}", K::NAME);
+            }
+            assert!(k.f_ij(0.0).is_finite());
             // Vector gradient points along r_ij with the radial derivative as magnitude.
             let mut rij = SVector::<f64, D>::zeros();
             rij[0] = 0.3;

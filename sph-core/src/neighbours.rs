@@ -361,6 +361,7 @@ impl<const D: usize> CellList<D> {
     /// Folds `f(acc, j, x_i - x_j, |x_i - x_j|)` over the neighbours of `xi` within `radius`
     /// (see [`for_each_neighbour`](Self::for_each_neighbour)). Periodic images are handled per
     /// run of cells by shifting `xi`, so the inner loop has no branch but the distance test.
+    /// The closure has a single call site so that it inlines into the loop.
     #[inline(always)]
     pub fn fold_neighbours<T, F: FnMut(T, usize, Vector<D>, f64) -> T>(
         &self,
@@ -372,31 +373,18 @@ impl<const D: usize> CellList<D> {
     ) -> T {
         debug_assert!(radius <= self.spec.max_radius() * (1.0 + 1e-12));
         let r2 = radius * radius;
-        if self.direct {
-            self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
-                for (k, xj) in xs[lo..hi].iter().enumerate() {
-                    let d = xq - xj;
-                    let d2 = d.norm_squared();
-                    if d2 < r2 {
-                        acc = f(acc, lo + k, d, d2.sqrt());
-                    }
+        let order: &[u32] = if self.direct { &[] } else { &self.order };
+        self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
+            for k in lo..hi {
+                let j = if order.is_empty() { k } else { order[k] as usize };
+                let d = xq - xs[j];
+                let d2 = d.norm_squared();
+                if d2 < r2 {
+                    acc = f(acc, j, d, d2.sqrt());
                 }
-                acc
-            })
-        } else {
-            let order = &self.order;
-            self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
-                for &j in &order[lo..hi] {
-                    let j = j as usize;
-                    let d = xq - xs[j];
-                    let d2 = d.norm_squared();
-                    if d2 < r2 {
-                        acc = f(acc, j, d, d2.sqrt());
-                    }
-                }
-                acc
-            })
-        }
+            }
+            acc
+        })
     }
 
     /// Folds `run(acc, lo, hi, xq)` over each contiguous run of sorted points in the cells
@@ -427,12 +415,32 @@ impl<const D: usize> CellList<D> {
         let reach = spec.reach as i64;
         let width = (2 * reach + 1) as usize;
         let rows = width.pow((D - 1) as u32);
-        'rows: for r in 0..rows {
+        let n0 = spec.dims[0] as i64;
+        let c0 = c[0] as i64;
+        let (lo, hi) = (c0 - reach, c0 + reach);
+        // The axis-0 extent of a row as at most two parts (split where a periodic row wraps),
+        // each with its cell range and image shift; the same for every row.
+        let l0 = spec.length[0];
+        let parts: [(i64, i64, f64); 2];
+        let nparts;
+        if spec.periodic[0] && lo < 0 {
+            parts = [(n0 + lo, n0 - 1, l0), (0, hi, 0.0)];
+            nparts = 2;
+        } else if spec.periodic[0] && hi >= n0 {
+            parts = [(lo, n0 - 1, 0.0), (0, hi - n0, -l0)];
+            nparts = 2;
+        } else {
+            parts = [(lo.max(0), hi.min(n0 - 1), 0.0), (0, -1, 0.0)];
+            nparts = 1;
+        }
+        for r in 0..rows * nparts {
+            let (part, r) = (r % nparts, r / nparts);
             // Row offsets on axes 1..D from the base-`width` digits of r.
             let mut row_index = 0usize;
             let mut rr = r;
             let mut stride = spec.dims[0];
             let mut xq = xi;
+            let mut inside = true;
             for a in 1..D {
                 let o = (rr % width) as i64 - reach;
                 rr /= width;
@@ -440,7 +448,8 @@ impl<const D: usize> CellList<D> {
                 let mut ca = c[a] as i64 + o;
                 if ca < 0 || ca >= n {
                     if !spec.periodic[a] {
-                        continue 'rows;
+                        inside = false;
+                        break;
                     }
                     if ca < 0 {
                         ca += n;
@@ -453,23 +462,14 @@ impl<const D: usize> CellList<D> {
                 row_index += ca as usize * stride;
                 stride *= spec.dims[a];
             }
-            let n0 = spec.dims[0] as i64;
-            let c0 = c[0] as i64;
-            let start = |cell: i64| self.cell_start[row_index + cell as usize] as usize;
-            let (lo, hi) = (c0 - reach, c0 + reach);
-            if spec.periodic[0] && lo < 0 {
-                let mut xw = xq;
-                xw[0] += spec.length[0];
-                acc = run(acc, start(n0 + lo), start(n0), xw);
-                acc = run(acc, start(0), start(hi + 1), xq);
-            } else if spec.periodic[0] && hi >= n0 {
-                let mut xw = xq;
-                xw[0] -= spec.length[0];
-                acc = run(acc, start(lo), start(n0), xq);
-                acc = run(acc, start(0), start(hi - n0 + 1), xw);
-            } else {
-                acc = run(acc, start(lo.max(0)), start(hi.min(n0 - 1) + 1), xq);
+            if !inside {
+                continue;
             }
+            let (first, last, shift) = parts[part];
+            xq[0] += shift;
+            let lo = self.cell_start[row_index + first as usize] as usize;
+            let hi = self.cell_start[row_index + last as usize + 1] as usize;
+            acc = run(acc, lo, hi, xq);
         }
         acc
     }

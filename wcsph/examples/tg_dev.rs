@@ -23,17 +23,17 @@ fn main() {
     let mut s = wcsph::new_solver(&scene, &mut om).unwrap();
     s.set_end_time(t_end);
     let t0 = std::time::Instant::now();
-    let mut next = 0.05;
+    let mut next = 0.25;
     while s.time() < t_end - 1e-12 {
         if let Err(e) = s.step() { println!("ERR {e}"); break; }
         if s.time() >= next {
-            next += 0.05;
+            next += 0.25;
             let f = s.fields().fluid; let t = s.time(); let b = -8.0*PI*PI/re;
-            let (mut num, mut den, mut rmax) = (0.0, 0.0, 0.0f64);
+            let (mut num, mut den, mut rmax, mut vm) = (0.0, 0.0, 0.0f64, 0.0f64);
             for i in 0..f.len() { let x = f.x[i];
               let ue = Vector::<2>::new(-(2.0*PI*x[0]).cos()*(2.0*PI*x[1]).sin(), (2.0*PI*x[0]).sin()*(2.0*PI*x[1]).cos()) * (b*t).exp();
-              num += (f.v[i].norm() - ue.norm()).abs(); den += ue.norm(); rmax = rmax.max((f.rho[i]-1.0).abs()); }
-            eprintln!("  t={t:.3} L1={:.4} maxdrho={rmax:.4}", num/den);
+              num += (f.v[i].norm() - ue.norm()).abs(); den += ue.norm(); rmax = rmax.max((f.rho[i]-1.0).abs()); vm = vm.max(f.v[i].norm()); }
+            eprintln!("  t={t:.3} L1={:.4} maxdrho={rmax:.4} vmax/exact-1={:.4}", num/den, vm/(b*t).exp()-1.0);
         }
     }
     let wall = t0.elapsed().as_secs_f64();

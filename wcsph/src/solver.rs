@@ -68,6 +68,34 @@ impl<const D: usize> Default for Rates<D> {
     }
 }
 
+/// The state of a fluid particle as its neighbours read it.
+#[derive(Clone, Copy, Debug)]
+#[repr(align(64))]
+struct PairState<const D: usize> {
+    v: Vector<D>,
+    rho: f64,
+    m: f64,
+    vol: f64,
+    /// p / rho^2.
+    po: f64,
+    inv_rho: f64,
+    c: f64,
+}
+
+impl<const D: usize> Default for PairState<D> {
+    fn default() -> Self {
+        Self {
+            v: Vector::zeros(),
+            rho: 1.0,
+            m: 0.0,
+            vol: 0.0,
+            po: 0.0,
+            inv_rho: 1.0,
+            c: 0.0,
+        }
+    }
+}
+
 /// Name of the divergence-cleaning scalar field in the fluid set.
 const PSI: &str = "psi";
 /// Free-surface thresholds on the smallest moment eigenvalue (Marrone et al. 2010).
@@ -97,6 +125,9 @@ pub struct Wcsph<K: KernelShape, const D: usize> {
     skin: SkinTracker<D>,
     scratch: PermuteScratch<D>,
 
+    /// What a pair loop reads of neighbour j, packed in one cache line and computed once per
+    /// evaluation in the EOS pass (so the pair loops do not divide).
+    pair: Vec<PairState<D>>,
     geometry: Vec<Geometry<D>>,
     geometry_tmp: Vec<Geometry<D>>,
     rates: Vec<Rates<D>>,
@@ -175,6 +206,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             wall_list,
             skin,
             scratch,
+            pair: vec![PairState::default(); n],
             geometry: vec![Geometry::default(); n],
             geometry_tmp: Vec::with_capacity(n),
             rates: vec![Rates::default(); n],
@@ -243,18 +275,29 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         self.skin.record(&self.fluid.x);
     }
 
-    /// Pressure from density, and the volume `m / rho`.
+    /// Pressure from density, the volume `m / rho` and the packed pair state.
     fn eos_pass(&mut self) {
         use rayon::prelude::*;
         let eos = self.eos;
         let f = &mut self.fluid;
         f.p.par_iter_mut()
             .zip(f.vol.par_iter_mut())
-            .zip(f.rho.par_iter().zip(f.m.par_iter()))
+            .zip(self.pair.par_iter_mut())
+            .zip(f.rho.par_iter().zip(f.m.par_iter()).zip(f.v.par_iter()))
             .with_min_len(1024)
-            .for_each(|((p, vol), (rho, m))| {
+            .for_each(|(((p, vol), ps), ((rho, m), v))| {
                 *p = eos.pressure(*rho);
-                *vol = m / rho;
+                let ir = 1.0 / rho;
+                *vol = m * ir;
+                *ps = PairState {
+                    v: *v,
+                    rho: *rho,
+                    m: *m,
+                    vol: *vol,
+                    po: *p * ir * ir,
+                    inv_rho: ir,
+                    c: eos.sound_speed(*rho),
+                };
             });
     }
 
@@ -283,6 +326,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let h = k.h;
         let support = k.support();
         let f = &self.fluid;
+        let ps = &self.pair;
         let w = &self.walls;
         let (fl, wl) = (&self.fluid_list, &self.wall_list);
         let has_walls = self.has_walls;
@@ -331,7 +375,8 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 (m, g, c, gv)
             };
             let (m_f, g, c, gv) = fl.fold_neighbours(&xi, &f.x, support, zero, |acc, j, d, r| {
-                pair(acc, f.vol[j], f.rho[j], &f.v[j], d, r)
+                let q = &ps[j];
+                pair(acc, q.vol, q.rho, &q.v, d, r)
             });
             let (m_all, c) = if has_walls {
                 let (mw, _, cw, _) =
@@ -396,7 +441,12 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let k = &self.kernel;
         let h = k.h;
         let support = k.support();
-        let eta2 = 0.01 * h * h;
+        // Regularisation of 1/r^2 in the pair terms. Morris et al. (1997) use 0.01 h^2, which
+        // biases the viscous Laplacian low by 1.3% on a lattice at h/dx = 1.5 (measured by
+        // lattice sums): distinct particles are never that close, so a much smaller guard is used.
+        let eta2 = 1e-4 * h * h;
+        // Monaghan's artificial viscosity keeps its customary 0.01 h^2.
+        let eta2_av = 0.01 * h * h;
         let f = &self.fluid;
         let w = &self.walls;
         let ws = &self.wall_state;
@@ -410,7 +460,6 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let viscous = nu > 0.0;
         let free_slip = self.slip == WallSlip::FreeSlip;
         let c0 = self.c0;
-        let eos = self.eos;
         let accel = self.accel;
         let psi = if self.opts.cleaning {
             f.scalar(PSI)
@@ -419,11 +468,18 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         };
         let ch2 = c0 * c0;
         let sigma = self.opts.cleaning_sigma;
+        let ps = &self.pair;
         par_gather(&mut self.rates, |i, out| {
-            let (xi, vi, rho_i, p_i) = (f.x[i], f.v[i], f.rho[i], f.p[i]);
-            let po_i = p_i / (rho_i * rho_i);
-            let c_i = eos.sound_speed(rho_i);
-            let psi_i = psi.map_or(0.0, |s| s[i] / (rho_i * rho_i));
+            let xi = f.x[i];
+            let PairState {
+                v: vi,
+                rho: rho_i,
+                po: po_i,
+                inv_rho: ir_i,
+                c: c_i,
+                ..
+            } = ps[i];
+            let psi_i = psi.map_or(0.0, |s| s[i] * ir_i * ir_i);
             let gr_i = geo[i].grad_rho;
             // (acceleration, div-v sum, delta sum, psi rate)
             type Acc<const D: usize> = (Vector<D>, f64, f64, f64);
@@ -432,32 +488,35 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 fl.fold_neighbours(&xi, &f.x, support, zero, |(a, div, dsum, dpsi), j, d, r| {
                     let fr = k.f_ij(r);
                     let grad = d * fr;
-                    let (m_j, rho_j, v_j) = (f.m[j], f.rho[j], f.v[j]);
-                    let vol_j = m_j / rho_j;
-                    let vij = vi - v_j;
+                    let q = &ps[j];
+                    let (m_j, vol_j) = (q.m, q.vol);
+                    let vij = vi - q.v;
                     let vdotg = vij.dot(&grad);
-                    let mut coef = -m_j * (po_i + f.p[j] / (rho_j * rho_j));
-                    let vr = vij.dot(&d);
-                    if alpha > 0.0 && vr < 0.0 {
-                        let mu = h * vr / (r * r + eta2);
-                        let c_bar = 0.5 * (c_i + eos.sound_speed(rho_j));
-                        coef += m_j * alpha * c_bar * mu / (0.5 * (rho_i + rho_j));
+                    let r2 = r * r;
+                    let inv_r2 = 1.0 / (r2 + eta2);
+                    let mut coef = -m_j * (po_i + q.po);
+                    if alpha > 0.0 {
+                        let vr = vij.dot(&d);
+                        if vr < 0.0 {
+                            let mu = h * vr / (r2 + eta2_av);
+                            let c_bar = 0.5 * (c_i + q.c);
+                            coef += m_j * alpha * c_bar * mu * 2.0 / (rho_i + q.rho);
+                        }
                     }
                     let mut a = a + grad * coef;
                     if viscous {
-                        let s = m_j * nu * (rho_i + rho_j) / (rho_i * rho_j) * fr * r * r
-                            / (r * r + eta2);
-                        a += vij * s;
+                        a += vij * (m_j * nu * (ir_i + q.inv_rho) * fr * r2 * inv_r2);
                     }
                     let dsum = if delta {
-                        let psi_ij =
-                            -d * (2.0 * (rho_j - rho_i) / (r * r + eta2)) - (gr_i + geo[j].grad_rho);
+                        let psi_ij = -d * (2.0 * (q.rho - rho_i) * inv_r2)
+                            - (gr_i + geo[j].grad_rho);
                         dsum + vol_j * psi_ij.dot(&grad)
                     } else {
                         dsum
                     };
                     let dpsi = if let Some(ps) = psi {
-                        a -= grad * (m_j * (psi_i + ps[j] / (rho_j * rho_j)));
+                        let ir_j = q.inv_rho;
+                        a -= grad * (m_j * (psi_i + ps[j] * ir_j * ir_j));
                         dpsi + ch2 * m_j * vdotg
                     } else {
                         dpsi
@@ -479,10 +538,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                         let vol_w = w.vol[j];
                         let m_w = rho_w * vol_w;
                         let mut coef = -m_w * (po_i + st.p / (rho_w * rho_w));
+                        let _ = ir_i;
                         let v_rel = vi - st.v_visc;
                         let vr = v_rel.dot(&d);
                         if alpha > 0.0 && vr < 0.0 {
-                            let mu = h * vr / (r * r + eta2);
+                            let mu = h * vr / (r * r + eta2_av);
                             coef += m_w * alpha * c0 * mu / (0.5 * (rho_i + rho_w));
                         }
                         let mut a = a + grad * coef;
