@@ -1,0 +1,293 @@
+//! The test cases of CASES.md: the registry, what a case provides ([`Case`]) and what watches
+//! a run of it ([`Observer`]), and the pieces several cases share (tank walls, free-surface
+//! level). One file per case.
+
+pub mod dam_break;
+pub mod elliptic_drop;
+pub mod hydrostatic;
+pub mod taylor_green;
+
+use crate::params::{ParamSpec, Params};
+use anyhow::{bail, Result};
+use sph_core::geometry::{layers_for_support, wall_layers_box};
+use sph_core::solver::Probe;
+use sph_core::{ParticleSet, Scene, Solver, Vector};
+use std::collections::BTreeMap;
+
+/// What `list` shows of a case and what the runner needs before it builds one.
+#[derive(Clone, Copy, Debug)]
+pub struct CaseInfo {
+    /// The case name of the command line (CASES.md).
+    pub name: &'static str,
+    /// One line on what it is.
+    pub summary: &'static str,
+    /// What `--resolution N` counts.
+    pub resolution: &'static str,
+    /// The resolution when none is given.
+    pub default_resolution: usize,
+    /// The `--set` parameters with their defaults.
+    pub params: &'static [ParamSpec],
+}
+
+/// One curve a run writes: a CSV file of named columns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Curve {
+    /// File name in the output folder (CASES.md names it).
+    pub file: &'static str,
+    /// Column names.
+    pub header: &'static [&'static str],
+    /// Rows, each as long as `header`.
+    pub rows: Vec<Vec<f64>>,
+}
+
+/// What a case reports at the end of a run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Outcome {
+    /// Error metrics by their CASES.md names.
+    pub metrics: BTreeMap<String, f64>,
+    /// The curves to write.
+    pub curves: Vec<Curve>,
+}
+
+/// Watches one run of a case: records curve points while it runs, then computes the metrics.
+pub trait Observer<const D: usize> {
+    /// Records the curve points of the solver's current state (called at t = 0, every few
+    /// steps, and at the end).
+    fn record(&mut self, solver: &dyn Solver<D>);
+    /// The metrics at the end state and every curve. `None` when the run failed: then only
+    /// the curves recorded so far are returned, and no metric.
+    fn finish(&mut self, solver: Option<&dyn Solver<D>>) -> Outcome;
+}
+
+/// A case built at one resolution: the scene, the values it derived, and its observer.
+pub struct Setup<const D: usize> {
+    /// The initial condition.
+    pub scene: Scene<D>,
+    /// Derived values to report with the parameters (c0, dx, depth, ...).
+    pub derived: BTreeMap<String, serde_json::Value>,
+    /// The observer of the run.
+    pub observer: Box<dyn Observer<D>>,
+}
+
+/// A test case in `D` dimensions.
+pub trait Case<const D: usize>: Sync {
+    /// Its name, resolution meaning, parameters.
+    fn info(&self) -> &'static CaseInfo;
+    /// Method options this case needs by default for `variant` (applied where the user gave
+    /// no value for the key).
+    fn default_options(&self, _variant: &str) -> &'static [(&'static str, &'static str)] {
+        &[]
+    }
+    /// Builds the scene at `resolution` with the parameter values.
+    fn setup(&self, params: &Params, resolution: usize) -> Result<Setup<D>>;
+}
+
+/// A registered case, by dimension (the runner is generic over it).
+#[derive(Clone, Copy)]
+pub enum AnyCase {
+    /// A 2D case.
+    Two(&'static dyn Case<2>),
+}
+
+impl std::fmt::Debug for AnyCase {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({}D)", self.info().name, self.dim())
+    }
+}
+
+impl AnyCase {
+    /// Its description.
+    pub fn info(&self) -> &'static CaseInfo {
+        match self {
+            AnyCase::Two(c) => c.info(),
+        }
+    }
+    /// Its dimension.
+    pub fn dim(&self) -> usize {
+        match self {
+            AnyCase::Two(_) => 2,
+        }
+    }
+}
+
+/// Every implemented case, in `list` order.
+pub static CASES: &[AnyCase] = &[
+    AnyCase::Two(&taylor_green::TaylorGreen),
+    AnyCase::Two(&hydrostatic::Hydrostatic),
+    AnyCase::Two(&dam_break::DamBreak),
+    AnyCase::Two(&elliptic_drop::EllipticDrop),
+];
+
+/// Cases that CASES.md specifies and that are not written yet.
+pub const PLANNED: &[&str] = &[
+    "lid-cavity",
+    "dam-break-impact",
+    "standing-wave",
+    "poiseuille",
+    "couette",
+    "rotating-square",
+    "shock-tube",
+];
+
+/// The case of that name; the error names the known cases.
+pub fn find(name: &str) -> Result<AnyCase> {
+    if let Some(c) = CASES.iter().find(|c| c.info().name == name) {
+        return Ok(*c);
+    }
+    let known: Vec<_> = CASES.iter().map(|c| c.info().name).collect();
+    if PLANNED.contains(&name) {
+        bail!(
+            "case '{name}' is not implemented yet (implemented: {})",
+            known.join(", ")
+        );
+    }
+    bail!("unknown case '{name}' (known: {})", known.join(", "))
+}
+
+/// Largest kernel support the wall layers must fill, in units of dx: quintic spline (3h) at
+/// h = 1.5 dx.
+pub const MAX_SUPPORT_OVER_DX: f64 = 3.0 * 1.5;
+
+/// Wall layers that fill [`MAX_SUPPORT_OVER_DX`].
+pub fn wall_layers(dx: f64) -> usize {
+    layers_for_support(MAX_SUPPORT_OVER_DX * dx, dx)
+}
+
+/// An open-top tank `[0, width] x [0, height]` with walls left, right and at the bottom.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OpenTank {
+    /// Wall particles (at rest, density rho0, mass rho0 dx^2).
+    pub walls: ParticleSet<2>,
+    /// Lower corner of the domain (outside the wall layers).
+    pub domain_min: Vector<2>,
+    /// Upper corner of the domain (the tank top).
+    pub domain_max: Vector<2>,
+}
+
+impl OpenTank {
+    /// Wall particles on the fluid's cell-centred lattice of spacing `dx`, in
+    /// [`wall_layers`] layers.
+    pub fn new(width: f64, height: f64, dx: f64, rho0: f64) -> Self {
+        let layers = wall_layers(dx);
+        let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(width, height));
+        let pts = wall_layers_box(lo, hi, dx, layers, [[true, true], [true, false]]);
+        let walls =
+            sph_core::scene::fluid_from_positions(&pts, dx, rho0, |_| Vector::zeros(), |_| 0.0);
+        let ext = layers as f64 * dx;
+        Self {
+            walls,
+            domain_min: Vector::<2>::new(-ext, -ext),
+            domain_max: Vector::<2>::new(width + ext, height),
+        }
+    }
+}
+
+/// Level of the free surface along the line `base + s e_axis`, `s` in `(0, top]`: where the
+/// Shepard sum of `probe` first falls below half of the largest value met below it, scanning
+/// upward in steps of `step` and interpolating linearly. On a lattice this is unbiased: the
+/// half level of a kernel sum lies half a spacing above the last particle row. Returns 0
+/// when no fluid is met.
+pub fn surface_level<const D: usize>(
+    probe: impl Fn(&Vector<D>) -> Option<Probe<D>>,
+    base: Vector<D>,
+    axis: usize,
+    top: f64,
+    step: f64,
+) -> f64 {
+    let shepard = |s: f64| {
+        let mut x = base;
+        x[axis] += s;
+        probe(&x).map_or(0.0, |p| p.shepard)
+    };
+    let (mut peak, mut prev_s, mut prev_w) = (0.0f64, 0.0, 0.0);
+    let mut s = 0.5 * step;
+    while s <= top {
+        let w = shepard(s);
+        if peak > 0.0 && w < 0.5 * peak {
+            let half = 0.5 * peak;
+            return prev_s + (s - prev_s) * (prev_w - half) / (prev_w - w);
+        }
+        peak = peak.max(w);
+        (prev_s, prev_w) = (s, w);
+        s += step;
+    }
+    if peak > 0.0 {
+        top
+    } else {
+        0.0
+    }
+}
+
+/// A number as a JSON value (`null` if not finite).
+pub fn json(v: f64) -> serde_json::Value {
+    serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn registry_finds_cases_and_names_the_known() {
+        assert!(find("taylor-green").is_ok());
+        let e = find("taylor").unwrap_err().to_string();
+        assert!(
+            e.contains("known: taylor-green, hydrostatic, dam-break, elliptic-drop"),
+            "{e}"
+        );
+        assert!(find("lid-cavity")
+            .unwrap_err()
+            .to_string()
+            .contains("not implemented yet"));
+    }
+
+    #[test]
+    fn tank_walls_fill_the_support() {
+        let dx = 0.1;
+        assert_eq!(wall_layers(dx), 5);
+        let t = OpenTank::new(2.0, 1.0, dx, 1000.0);
+        let layers = 5.0;
+        // Bottom: 5 x (20 + 10); sides: 2 x 5 x 10.
+        assert_eq!(t.walls.len(), 5 * 30 + 2 * 5 * 10);
+        assert!(t.walls.x.iter().all(|p| p[0] > -layers * dx && p[1] < 1.0));
+        assert!(t
+            .walls
+            .m
+            .iter()
+            .all(|&m| (m - 1000.0 * dx * dx).abs() < 1e-9));
+    }
+
+    #[test]
+    fn surface_level_of_a_lattice_is_its_top_plus_half_a_spacing() {
+        // Kernel sum of particle rows at y = (j + 1/2) dx, j < 9, with a Wendland C2 profile.
+        let dx = 0.1;
+        let h = 1.3 * dx;
+        let w = |r: f64| {
+            let q = r / h;
+            if q < 2.0 {
+                (1.0 - q / 2.0).powi(4) * (2.0 * q + 1.0)
+            } else {
+                0.0
+            }
+        };
+        let norm: f64 = (-20..20).map(|j| w(((j as f64 + 0.5) * dx).abs())).sum();
+        let probe = |x: &Vector<2>| {
+            let s: f64 = (0..9)
+                .map(|j| w((x[1] - (j as f64 + 0.5) * dx).abs()))
+                .sum::<f64>()
+                / norm;
+            (s > 0.0).then_some(Probe {
+                v: Vector::zeros(),
+                p: 0.0,
+                rho: 1.0,
+                shepard: s,
+            })
+        };
+        let level = surface_level(probe, Vector::<2>::new(0.5, 0.0), 1, 2.0, dx / 4.0);
+        assert!((level - 0.9).abs() < 0.02 * dx, "level {level}");
+        assert_eq!(
+            surface_level(|_| None, Vector::<2>::zeros(), 1, 1.0, 0.1),
+            0.0
+        );
+    }
+}

@@ -1,0 +1,183 @@
+//! The command line of DESIGN.md section 4 (clap derive) and what each command prints.
+
+use crate::cases::{self, CASES};
+use crate::params::parse_pairs;
+use crate::run::{self, RunRequest, RunSummary};
+use crate::variants::VARIANTS;
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// `bench-suite`: test cases, runs and studies of the sphbench particle methods.
+#[derive(Debug, Parser)]
+#[command(name = "bench-suite", version, about, long_about = None)]
+pub struct Cli {
+    /// What to do; without one, the default study.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Cases, variants and studies, one line each.
+    List,
+    /// Runs one case with one variant at one resolution.
+    Run(RunArgs),
+}
+
+/// Arguments of `bench-suite run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Case name (see `bench-suite list`).
+    pub case: String,
+    /// Method: wcsph, isph, sph-ale, fvpm.
+    #[arg(long)]
+    pub variant: String,
+    /// Particles across the case's reference length (see `list`).
+    #[arg(long)]
+    pub resolution: Option<usize>,
+    /// Case parameter, e.g. `--set re=1000` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Method option, e.g. `--opt kernel=wendland-c2` (repeatable).
+    #[arg(long = "opt", value_name = "KEY=VALUE")]
+    pub opt: Vec<String>,
+    /// End time (default: the case's).
+    #[arg(long)]
+    pub t_end: Option<f64>,
+    /// Output folder (default: runs/<case>-<variant>-<resolution>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the run summary as one JSON object on stdout, and nothing else there.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bar and no messages on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl RunArgs {
+    /// The runner request of these arguments.
+    pub fn request(&self) -> Result<RunRequest> {
+        Ok(RunRequest {
+            case: self.case.clone(),
+            variant: self.variant.clone(),
+            resolution: self.resolution,
+            set: parse_pairs(&self.set)?,
+            options: parse_pairs(&self.opt)?,
+            t_end: self.t_end,
+            out: self.out.clone(),
+            progress: !self.quiet,
+        })
+    }
+}
+
+/// What `bench-suite list` prints: cases (with their resolution meaning, default resolution
+/// and parameters), variants and studies, one line each.
+pub fn list_text() -> String {
+    let mut s = String::from("cases:\n");
+    for c in CASES {
+        let i = c.info();
+        let params: Vec<String> = i
+            .params
+            .iter()
+            .map(|p| format!("{}={}", p.name, p.default))
+            .collect();
+        let params = if params.is_empty() {
+            "none".to_string()
+        } else {
+            params.join(" ")
+        };
+        let _ = writeln!(
+            s,
+            "  {:<16} {}D; resolution = {} (default {}); --set {}; {}",
+            i.name,
+            c.dim(),
+            i.resolution,
+            i.default_resolution,
+            params,
+            i.summary
+        );
+    }
+    let _ = writeln!(s, "  (not implemented yet: {})", cases::PLANNED.join(", "));
+    s.push_str("variants:\n");
+    for v in VARIANTS {
+        let status = if v.implemented {
+            ""
+        } else {
+            "(not implemented yet) "
+        };
+        let _ = writeln!(s, "  {:<16} {status}{}", v.name, v.summary);
+    }
+    s.push_str("studies:\n  (none yet)\n");
+    s
+}
+
+/// The human-readable report of a run.
+pub fn summary_text(summary: &RunSummary, out_dir: &std::path::Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} / {} at resolution {}: {} particles, {} steps, {:.3} s, {:.3e} particle updates/s",
+        summary.case,
+        summary.variant,
+        summary.resolution,
+        summary.particles,
+        summary.steps,
+        summary.wall_s,
+        summary.updates_per_s
+    );
+    match &summary.failure {
+        None => s.push_str("stable: reached t_end\n"),
+        Some(f) => {
+            let _ = writeln!(s, "UNSTABLE: {f}");
+        }
+    }
+    for (k, v) in &summary.errors {
+        let _ = writeln!(s, "  {k:<20} {v:.6e}");
+    }
+    let _ = writeln!(s, "output: {}", out_dir.display());
+    s
+}
+
+fn run_command(args: &RunArgs) -> Result<ExitCode> {
+    let req = args.request()?;
+    if !args.quiet {
+        eprintln!("bench-suite: {} with {} ...", req.case, req.variant);
+    }
+    let out = run::run(&req)?;
+    if args.json {
+        println!("{}", serde_json::to_string(&out.summary)?);
+    } else {
+        print!("{}", summary_text(&out.summary, &out.out_dir));
+    }
+    Ok(if out.summary.stable {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
+}
+
+/// Runs the command line; errors go to stderr with exit code 1, an unstable run exits with 2.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match &cli.command {
+        Some(Command::List) => {
+            print!("{}", list_text());
+            Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::Run(args)) => run_command(args),
+        None => {
+            print!("{}", list_text());
+            eprintln!("bench-suite: the default study is not implemented yet; run one case with `bench-suite run <case> --variant wcsph`");
+            Ok(ExitCode::FAILURE)
+        }
+    };
+    result.unwrap_or_else(|e| {
+        eprintln!("error: {e:#}");
+        ExitCode::FAILURE
+    })
+}

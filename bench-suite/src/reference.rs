@@ -1,0 +1,85 @@
+//! Reference tables: the files in `bench-suite/data/`, copied from `shared/reference` with
+//! their source line, compiled in with `include_str!`.
+
+use anyhow::{bail, Result};
+
+/// Martin & Moyce (1952) Table 2: surge front (T, Z) for a column of height 2a.
+pub const MARTIN_MOYCE: &str = include_str!("../data/martin_moyce_front_n2_a2.25.csv");
+/// Monaghan (1994) elliptical drop: RK4 solution of the semi-axis ODE (t, a, b, A, p_centre).
+pub const ELLIPTIC_DROP_ODE: &str = include_str!("../data/elliptical_drop_monaghan1994_ode.csv");
+
+/// A numeric table: its column headers and its rows.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// Column headers (the first line that is not a `#` comment).
+    pub headers: Vec<String>,
+    /// Rows of numbers, each as long as `headers`.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Table {
+    /// Parses CSV text: `#` lines are comments, the first other line holds the headers, the
+    /// rest numbers. The error names the line.
+    pub fn parse(text: &str) -> Result<Self> {
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        let Some((_, head)) = lines.next() else {
+            bail!("reference table without a header line")
+        };
+        let headers = split_csv(head).map(str::to_string).collect::<Vec<_>>();
+        let mut rows = Vec::new();
+        for (n, line) in lines {
+            let row = split_csv(line)
+                .map(str::parse::<f64>)
+                .collect::<Result<Vec<_>, _>>();
+            match row {
+                Ok(r) if r.len() == headers.len() => rows.push(r),
+                Ok(r) => bail!(
+                    "line {}: {} values for {} columns",
+                    n + 1,
+                    r.len(),
+                    headers.len()
+                ),
+                Err(e) => bail!("line {}: {e}: '{line}'", n + 1),
+            }
+        }
+        Ok(Self { headers, rows })
+    }
+
+    /// Column `k` of every row.
+    pub fn column(&self, k: usize) -> Vec<f64> {
+        self.rows.iter().map(|r| r[k]).collect()
+    }
+}
+
+/// Splits one CSV line whose fields hold no quoted commas. Header fields such as
+/// `t(s)` or `a(-; x semi-axis / R)` contain no comma, so plain splitting suffices.
+fn split_csv(line: &str) -> impl Iterator<Item = &str> {
+    line.split(',').map(str::trim)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tables_load_with_expected_rows() {
+        let mm = Table::parse(MARTIN_MOYCE).unwrap();
+        assert_eq!(mm.headers.len(), 2);
+        assert_eq!(mm.rows.len(), 16);
+        assert_eq!(mm.rows[0], vec![0.0, 1.0]);
+        assert_eq!(mm.rows[15], vec![3.33, 4.11]);
+        let t = mm.column(0);
+        assert!(t.windows(2).all(|w| w[1] > w[0]), "T increasing");
+        let drop = Table::parse(ELLIPTIC_DROP_ODE).unwrap();
+        assert_eq!(drop.headers.len(), 5);
+        assert_eq!(drop.rows.len(), 39);
+        assert_eq!(drop.rows[38][0], 0.0076);
+        assert!(Table::parse("# c\nx,y\n1,2\n3\n")
+            .unwrap_err()
+            .to_string()
+            .contains("line 4"));
+    }
+}

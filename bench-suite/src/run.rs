@@ -1,0 +1,379 @@
+//! The runner: one case, one variant, one resolution, from the initial scene to `t_end`.
+//!
+//! It builds the scene, applies the case's default method options, steps the solver, lets the
+//! case's observer record its curves, keeps the last good state, and writes `summary.json`,
+//! the curves and `final.vtp` (or `last_good.vtp` and `last_good.ckpt` after a blow-up) into
+//! the output folder. [`run`] is what `bench-suite run` calls and what a study calls per run.
+
+use crate::cases::{self, json, AnyCase, Case, CaseInfo, Outcome};
+use crate::params::Params;
+use crate::variants;
+use anyhow::{ensure, Context, Result};
+use serde::{Deserialize, Deserializer, Serialize};
+use sph_core::io::{write_columns, write_vtp};
+use sph_core::{OptionMap, ParticleKind, Scene, Solver};
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// About this many points per time curve (the observer is called when the time crosses
+/// each of `CURVE_SAMPLES` equal intervals of `t_end`, at most once per step).
+pub const CURVE_SAMPLES: usize = 400;
+/// The last good state is kept at least every this many steps ...
+pub const CHECKPOINT_STEPS: u64 = 100;
+/// ... and at least every this fraction of `t_end`.
+pub const CHECKPOINT_FRACTION: f64 = 0.02;
+/// A run has reached `t_end` when its time is within this of it.
+pub const END_TOLERANCE: f64 = 1e-12;
+/// Files a run writes whatever the case; removed first so that a rerun leaves no stale one.
+pub const RUN_FILES: [&str; 4] = [
+    "summary.json",
+    "final.vtp",
+    "last_good.vtp",
+    "last_good.ckpt",
+];
+
+/// What to run.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RunRequest {
+    /// Case name.
+    pub case: String,
+    /// Variant name.
+    pub variant: String,
+    /// Resolution (the case's default when `None`).
+    pub resolution: Option<usize>,
+    /// Case parameters (`--set`).
+    pub set: Vec<(String, String)>,
+    /// Method options (`--opt`).
+    pub options: Vec<(String, String)>,
+    /// End time (the case's default when `None`).
+    pub t_end: Option<f64>,
+    /// Output folder (`runs/<case>-<variant>-<resolution>` when `None`).
+    pub out: Option<PathBuf>,
+    /// Whether to draw a progress bar on stderr (only drawn when stderr is a terminal).
+    pub progress: bool,
+}
+
+/// The result of one run: the object of `run --json` and of `summary.json` (DESIGN.md
+/// section 4). Metrics that could not be computed are `null` (NaN here).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Case name.
+    pub case: String,
+    /// Variant name.
+    pub variant: String,
+    /// Method options in effect (given or default), from `OptionMap::used`.
+    pub options: BTreeMap<String, String>,
+    /// Resolution.
+    pub resolution: usize,
+    /// Dimension.
+    pub dim: usize,
+    /// Fluid particles.
+    pub particles: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// End time asked for.
+    pub t_end: f64,
+    /// Seconds spent in the solver's steps (construction and observation not included).
+    pub wall_s: f64,
+    /// `particles * steps / wall_s`.
+    pub updates_per_s: f64,
+    /// Whether the run reached `t_end` without an error.
+    pub stable: bool,
+    /// The error that stopped the run, if any.
+    pub failure: Option<String>,
+    /// Error metrics by their CASES.md names.
+    #[serde(deserialize_with = "null_as_nan")]
+    pub errors: BTreeMap<String, f64>,
+    /// Case parameters, derived values (c0, dx, ...) and step statistics (h, dt).
+    pub params: BTreeMap<String, serde_json::Value>,
+    /// Seconds per solver pass.
+    pub timings: BTreeMap<String, f64>,
+}
+
+fn null_as_nan<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
+    let m: BTreeMap<String, Option<f64>> = BTreeMap::deserialize(d)?;
+    Ok(m.into_iter()
+        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+        .collect())
+}
+
+/// A finished run: its summary and where its files are.
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    /// The summary (also in `out_dir/summary.json`).
+    pub summary: RunSummary,
+    /// The output folder.
+    pub out_dir: PathBuf,
+}
+
+/// The output folder a request writes into.
+pub fn out_dir(req: &RunRequest, resolution: usize) -> PathBuf {
+    req.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-{}-{resolution}", req.case, req.variant))
+    })
+}
+
+/// Runs a request. A blow-up is not an error: it gives a summary with `stable = false`.
+/// Errors are what prevents a run: an unknown case, variant, parameter or option, an invalid
+/// scene, a method that cannot run the scene, a file that cannot be written.
+pub fn run(req: &RunRequest) -> Result<RunOutput> {
+    let case = cases::find(&req.case)?;
+    variants::require_implemented(&req.variant)?;
+    match case {
+        AnyCase::Two(c) => run_case::<2>(c, req),
+    }
+}
+
+/// Builds the scene of a request and its parameters without running it (for checks and
+/// listings).
+pub fn build<const D: usize>(
+    case: &dyn Case<D>,
+    req: &RunRequest,
+) -> Result<(cases::Setup<D>, Params, usize)> {
+    let info: &'static CaseInfo = case.info();
+    let params = Params::new(info.name, info.params, &req.set)?;
+    let resolution = req.resolution.unwrap_or(info.default_resolution);
+    let mut setup = case
+        .setup(&params, resolution)
+        .with_context(|| format!("building case '{}' at resolution {resolution}", info.name))?;
+    if let Some(t) = req.t_end {
+        ensure!(
+            t > 0.0 && t.is_finite(),
+            "--t-end must be positive, got {t}"
+        );
+        setup.scene.t_end = t;
+    }
+    setup.scene.validate()?;
+    Ok((setup, params, resolution))
+}
+
+/// Step statistics of a run.
+#[derive(Clone, Copy, Debug)]
+struct StepStats {
+    dt_min: f64,
+    dt_max: f64,
+    iterations: u64,
+}
+
+impl Default for StepStats {
+    fn default() -> Self {
+        Self {
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            iterations: 0,
+        }
+    }
+}
+
+/// The time-step bound of CASES.md: `min(0.25 h / (c0 + U), 0.125 h^2 / nu, 0.25 sqrt(h / |g|))`.
+pub fn dt_bound<const D: usize>(scene: &Scene<D>, h: f64) -> f64 {
+    let mut dt = 0.25 * h / (scene.c0 + scene.u_ref);
+    if let Some(nu) = scene.physics.viscosity.filter(|&nu| nu > 0.0) {
+        dt = dt.min(0.125 * h * h / nu);
+    }
+    if let Some(g) = scene
+        .physics
+        .acceleration()
+        .map(|g| g.norm())
+        .filter(|&g| g > 0.0)
+    {
+        dt = dt.min(0.25 * (h / g).sqrt());
+    }
+    dt
+}
+
+fn run_case<const D: usize>(case: &dyn Case<D>, req: &RunRequest) -> Result<RunOutput> {
+    let info = case.info();
+    let (setup, params, resolution) = build(case, req)?;
+    let cases::Setup {
+        scene,
+        derived,
+        mut observer,
+    } = setup;
+    let t_end = scene.t_end;
+
+    let mut options = OptionMap::new(req.options.clone());
+    for (k, v) in case.default_options(&req.variant) {
+        options.default_for(k, v);
+    }
+    let setup_clock = Instant::now();
+    let mut solver = variants::new_solver::<D>(&req.variant, &scene, &mut options)?;
+    options
+        .finish()
+        .with_context(|| format!("--opt for {}", req.variant))?;
+    let setup_s = setup_clock.elapsed().as_secs_f64();
+
+    let dir = out_dir(req, resolution);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    for f in RUN_FILES {
+        let p = dir.join(f);
+        if p.exists() {
+            std::fs::remove_file(&p).with_context(|| format!("removing stale {}", p.display()))?;
+        }
+    }
+
+    let bar = progress_bar(req.progress, t_end);
+    let mut observe_s = 0.0;
+    let mut observe = |solver: &dyn Solver<D>, observer: &mut Box<dyn cases::Observer<D>>| {
+        let t0 = Instant::now();
+        observer.record(solver);
+        observe_s += t0.elapsed().as_secs_f64();
+    };
+    observe(solver.as_ref(), &mut observer);
+    let sample_dt = t_end / CURVE_SAMPLES as f64;
+    let mut next_sample = sample_dt;
+    let mut last_recorded = solver.time();
+    let mut last_good = solver.checkpoint();
+    let mut wall_s = 0.0;
+    let mut stats = StepStats::default();
+    let mut failure = None;
+
+    while solver.time() < t_end - END_TOLERANCE {
+        let t0 = Instant::now();
+        let step = solver.step();
+        wall_s += t0.elapsed().as_secs_f64();
+        match step {
+            Ok(info) => {
+                stats.dt_min = stats.dt_min.min(info.dt);
+                stats.dt_max = stats.dt_max.max(info.dt);
+                stats.iterations += u64::from(info.iterations);
+            }
+            Err(e) => {
+                failure = Some(e.to_string());
+                break;
+            }
+        }
+        let t = solver.time();
+        if t >= next_sample {
+            observe(solver.as_ref(), &mut observer);
+            last_recorded = t;
+            while next_sample <= t {
+                next_sample += sample_dt;
+            }
+        }
+        if solver.steps() >= last_good.step + CHECKPOINT_STEPS
+            || t >= last_good.time + CHECKPOINT_FRACTION * t_end
+        {
+            last_good = solver.checkpoint();
+        }
+        if let Some(b) = &bar {
+            b.set_position((t / t_end * 1000.0).min(1000.0) as u64);
+            b.set_message(format!("t = {t:.4e}, step {}", solver.steps()));
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+
+    let outcome: Outcome = if failure.is_some() {
+        let sets = [
+            (ParticleKind::Fluid, &last_good.fluid),
+            (ParticleKind::Wall, &last_good.walls),
+        ];
+        write_vtp(&dir.join("last_good.vtp"), &sets)?;
+        last_good.write(&dir.join("last_good.ckpt"))?;
+        observer.finish(None)
+    } else {
+        if solver.time() > last_recorded {
+            observe(solver.as_ref(), &mut observer);
+        }
+        let f = solver.fields();
+        write_vtp(
+            &dir.join("final.vtp"),
+            &[
+                (ParticleKind::Fluid, f.fluid),
+                (ParticleKind::Wall, f.walls),
+            ],
+        )?;
+        observer.finish(Some(solver.as_ref()))
+    };
+    for c in &outcome.curves {
+        write_columns(&dir.join(c.file), c.header, &c.rows)?;
+    }
+
+    let steps = solver.steps();
+    let particles = scene.fluid.len();
+    let h = solver.smoothing_length();
+    let mut all_params = params.to_json();
+    all_params.extend(derived);
+    let run_values = [
+        ("h", h),
+        ("dt_bound", dt_bound(&scene, h)),
+        ("dt_min", if steps > 0 { stats.dt_min } else { f64::NAN }),
+        ("dt_max", stats.dt_max),
+        ("dt_mean", solver.time() / steps.max(1) as f64),
+        ("t_reached", solver.time()),
+        ("setup_s", setup_s),
+        ("observe_s", observe_s),
+    ];
+    all_params.extend(
+        run_values
+            .into_iter()
+            .map(|(k, v)| (k.to_string(), json(v))),
+    );
+    all_params.insert("wall_particles".into(), scene.walls.len().into());
+    if stats.iterations > 0 {
+        all_params.insert("linear_iterations".into(), stats.iterations.into());
+    }
+    let summary = RunSummary {
+        case: info.name.to_string(),
+        variant: req.variant.clone(),
+        options: options.used().clone(),
+        resolution,
+        dim: D,
+        particles,
+        steps,
+        t_end,
+        wall_s,
+        updates_per_s: if wall_s > 0.0 {
+            particles as f64 * steps as f64 / wall_s
+        } else {
+            0.0
+        },
+        stable: failure.is_none(),
+        failure,
+        errors: outcome.metrics,
+        params: all_params,
+        timings: solver
+            .timings()
+            .entries()
+            .iter()
+            .map(|&(k, v)| (k.to_string(), v))
+            .collect(),
+    };
+    write_summary(&dir.join("summary.json"), &summary)?;
+    Ok(RunOutput {
+        summary,
+        out_dir: dir,
+    })
+}
+
+/// Writes a summary as pretty JSON.
+pub fn write_summary(path: &Path, summary: &RunSummary) -> Result<()> {
+    let text = serde_json::to_string_pretty(summary)?;
+    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
+}
+
+/// Reads a `summary.json`.
+pub fn read_summary(path: &Path) -> Result<RunSummary> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+fn progress_bar(wanted: bool, t_end: f64) -> Option<indicatif::ProgressBar> {
+    if !wanted || !std::io::stderr().is_terminal() {
+        return None;
+    }
+    let bar = indicatif::ProgressBar::new(1000);
+    let style = indicatif::ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40}] {percent:>3}% {msg} (t_end {prefix})",
+    )
+    .expect("valid progress template")
+    .progress_chars("=> ");
+    bar.set_style(style);
+    bar.set_prefix(format!("{t_end:.4e}"));
+    Some(bar)
+}

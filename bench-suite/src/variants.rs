@@ -1,0 +1,95 @@
+//! The methods a run can use (`--variant`): their names, one line each, and their constructors.
+
+use anyhow::{bail, Result};
+use sph_core::{OptionMap, Scene, Solver};
+
+/// One method of the comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct VariantInfo {
+    /// The `--variant` name.
+    pub name: &'static str,
+    /// One line on what it is.
+    pub summary: &'static str,
+    /// Whether its crate provides a solver yet.
+    pub implemented: bool,
+}
+
+/// Every variant, in `list` order.
+pub const VARIANTS: &[VariantInfo] = &[
+    VariantInfo {
+        name: "wcsph",
+        summary: "weakly compressible SPH (Monaghan 1994), Tait EOS, explicit time stepping",
+        implemented: true,
+    },
+    VariantInfo {
+        name: "isph",
+        summary: "incompressible SPH, pressure Poisson equation (Cummins & Rudman 1999)",
+        implemented: false,
+    },
+    VariantInfo {
+        name: "sph-ale",
+        summary: "SPH-ALE with Riemann fluxes (Vila 1999)",
+        implemented: false,
+    },
+    VariantInfo {
+        name: "fvpm",
+        summary: "finite volume particle method (Hietel, Steiner & Struckmeier 2000)",
+        implemented: false,
+    },
+];
+
+/// The variant of that name; the error names the known ones.
+pub fn find(name: &str) -> Result<&'static VariantInfo> {
+    VARIANTS.iter().find(|v| v.name == name).ok_or_else(|| {
+        let known: Vec<_> = VARIANTS.iter().map(|v| v.name).collect();
+        anyhow::anyhow!("unknown variant '{name}' (known: {})", known.join(", "))
+    })
+}
+
+/// Checks that a variant exists and has a solver, before any work is done.
+pub fn require_implemented(name: &str) -> Result<&'static VariantInfo> {
+    let v = find(name)?;
+    if !v.implemented {
+        let ready: Vec<_> = VARIANTS
+            .iter()
+            .filter(|v| v.implemented)
+            .map(|v| v.name)
+            .collect();
+        bail!(
+            "variant '{name}' is not implemented yet (implemented: {})",
+            ready.join(", ")
+        );
+    }
+    Ok(v)
+}
+
+/// Builds the solver of `variant` for a scene; the method takes the options it knows.
+pub fn new_solver<const D: usize>(
+    variant: &str,
+    scene: &Scene<D>,
+    options: &mut OptionMap,
+) -> Result<Box<dyn Solver<D> + Send>> {
+    let v = require_implemented(variant)?;
+    let solver = match v.name {
+        "wcsph" => wcsph::new_solver::<D>(scene, options),
+        other => unreachable!("variant '{other}' is marked implemented but has no constructor"),
+    };
+    solver.map_err(|e| anyhow::anyhow!("{variant} on '{}': {e}", scene.name))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_and_unimplemented_variants_are_clear_errors() {
+        assert!(require_implemented("wcsph").is_ok());
+        let e = require_implemented("isph").unwrap_err().to_string();
+        assert!(
+            e.contains("'isph' is not implemented yet") && e.contains("wcsph"),
+            "{e}"
+        );
+        let e = find("sph").unwrap_err().to_string();
+        assert!(e.contains("known: wcsph, isph, sph-ale, fvpm"), "{e}");
+    }
+}
