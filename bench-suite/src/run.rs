@@ -122,9 +122,15 @@ pub fn run(req: &RunRequest) -> Result<RunOutput> {
     let case = cases::find(&req.case)?;
     variants::require_implemented(&req.variant)?;
     match case {
-        AnyCase::Two(c) => run_case::<2>(c, req),
+        AnyCase::Two(c) => run_with(c, req, &|scene, options| {
+            variants::new_solver::<2>(&req.variant, scene, options)
+        }),
     }
 }
+
+/// Builds a solver for a scene with the options of a run.
+pub type SolverFactory<'a, const D: usize> =
+    &'a dyn Fn(&Scene<D>, &mut OptionMap) -> Result<Box<dyn Solver<D> + Send>>;
 
 /// Builds the scene of a request and its parameters without running it (for checks and
 /// listings).
@@ -184,7 +190,14 @@ pub fn dt_bound<const D: usize>(scene: &Scene<D>, h: f64) -> f64 {
     dt
 }
 
-fn run_case<const D: usize>(case: &dyn Case<D>, req: &RunRequest) -> Result<RunOutput> {
+/// Runs a request on a given case with solvers from `make` instead of the variant registry
+/// (`req.variant` only names the run). This is [`run`] without the look-ups; tests drive the
+/// runner with it through solvers that know the exact answer.
+pub fn run_with<const D: usize>(
+    case: &dyn Case<D>,
+    req: &RunRequest,
+    make: SolverFactory<'_, D>,
+) -> Result<RunOutput> {
     let info = case.info();
     let (setup, params, resolution) = build(case, req)?;
     let cases::Setup {
@@ -199,10 +212,10 @@ fn run_case<const D: usize>(case: &dyn Case<D>, req: &RunRequest) -> Result<RunO
         options.default_for(k, v);
     }
     let setup_clock = Instant::now();
-    let mut solver = variants::new_solver::<D>(&req.variant, &scene, &mut options)?;
+    let mut solver = make(&scene, &mut options)?;
     options
         .finish()
-        .with_context(|| format!("--opt for {}", req.variant))?;
+        .map_err(|e| anyhow::anyhow!("--opt for {}: {e}", req.variant))?;
     let setup_s = setup_clock.elapsed().as_secs_f64();
 
     let dir = out_dir(req, resolution);

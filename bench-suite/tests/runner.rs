@@ -1,0 +1,293 @@
+//! The runner end to end, driven by a test solver that moves the elliptic drop with the exact
+//! flow (so every metric must vanish) and can blow up on purpose at a given step.
+
+use bench_suite::cases::elliptic_drop::{DropOde, EllipticDrop};
+use bench_suite::cases::{Case, CaseInfo, Setup};
+use bench_suite::params::Params;
+use bench_suite::run::{read_summary, run, run_with, RunRequest};
+use sph_core::diagnostics::BlowUp;
+use sph_core::io::Checkpoint;
+use sph_core::solver::{Fields, Probe, StepInfo, Timings};
+use sph_core::{OptionMap, ParticleSet, Scene, Solver, SolverError, Vector};
+use std::path::{Path, PathBuf};
+
+/// The exact elliptic drop as a "solver": x = x0 a(t), y = y0 / a(t), u = -A x, v = A y.
+struct ExactDrop {
+    initial: ParticleSet<2>,
+    fluid: ParticleSet<2>,
+    walls: ParticleSet<2>,
+    ode: DropOde,
+    t: f64,
+    t_end: f64,
+    steps: u64,
+    dt: f64,
+    fail_at: Option<u64>,
+    h: f64,
+    timings: Timings,
+}
+
+impl ExactDrop {
+    fn boxed(
+        scene: &Scene<2>,
+        options: &mut OptionMap,
+    ) -> anyhow::Result<Box<dyn Solver<2> + Send>> {
+        let steps: u32 = options.take("steps", 50)?;
+        let fail: i64 = options.take("fail_at", -1)?;
+        Ok(Box::new(Self {
+            initial: scene.fluid.clone(),
+            fluid: scene.fluid.clone(),
+            walls: scene.walls.clone(),
+            ode: DropOde::default(),
+            t: 0.0,
+            t_end: scene.t_end,
+            steps: 0,
+            // Not a divisor of t_end: the solver shortens its last step.
+            dt: scene.t_end / (f64::from(steps) - 0.5),
+            fail_at: u64::try_from(fail).ok(),
+            h: 1.3 * scene.dx,
+            timings: Timings::default(),
+        }))
+    }
+}
+
+impl Solver<2> for ExactDrop {
+    fn new(scene: &Scene<2>, options: &mut OptionMap) -> Result<Self, SolverError> {
+        let _ = (scene, options);
+        Err(SolverError::Unsupported(
+            "built through ExactDrop::boxed".into(),
+        ))
+    }
+    fn step(&mut self) -> Result<StepInfo, SolverError> {
+        if Some(self.steps) == self.fail_at {
+            return Err(SolverError::BlowUp(BlowUp::NonFinite {
+                field: "velocity".into(),
+                particle: 3,
+                id: 3,
+                value: f64::NAN,
+                time: self.t,
+            }));
+        }
+        let dt = self.dt.min(self.t_end - self.t);
+        self.t += dt;
+        self.steps += 1;
+        let s = self.ode.at(self.t);
+        let (fluid, initial) = (&mut self.fluid, &self.initial);
+        self.timings.time("move", || {
+            for i in 0..fluid.len() {
+                let x0 = initial.x[i];
+                fluid.x[i] = Vector::<2>::new(x0[0] * s.a, x0[1] / s.a);
+                fluid.v[i] = Vector::<2>::new(-s.strain * fluid.x[i][0], s.strain * fluid.x[i][1]);
+            }
+        });
+        Ok(StepInfo {
+            step: self.steps,
+            time: self.t,
+            dt,
+            iterations: 0,
+        })
+    }
+    fn time(&self) -> f64 {
+        self.t
+    }
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+    fn fields(&self) -> Fields<'_, 2> {
+        Fields {
+            fluid: &self.fluid,
+            walls: &self.walls,
+        }
+    }
+    fn timings(&self) -> &Timings {
+        &self.timings
+    }
+    fn name(&self) -> &'static str {
+        "exact-drop"
+    }
+    fn smoothing_length(&self) -> f64 {
+        self.h
+    }
+    fn checkpoint(&self) -> Checkpoint<2> {
+        Checkpoint {
+            time: self.t,
+            step: self.steps,
+            fluid: self.fluid.clone(),
+            walls: self.walls.clone(),
+            values: vec![],
+            arrays: vec![],
+        }
+    }
+    fn restore(&mut self, cp: &Checkpoint<2>) -> Result<(), SolverError> {
+        self.t = cp.time;
+        self.steps = cp.step;
+        self.fluid = cp.fluid.clone();
+        Ok(())
+    }
+    fn probe(&self, _x: &Vector<2>) -> Option<Probe<2>> {
+        None
+    }
+}
+
+/// The elliptic drop with default options, to check that a default applies only where the
+/// user gave no value.
+struct DropWithDefaults;
+
+impl Case<2> for DropWithDefaults {
+    fn info(&self) -> &'static CaseInfo {
+        EllipticDrop.info()
+    }
+    fn default_options(&self, _variant: &str) -> &'static [(&'static str, &'static str)] {
+        &[("steps", "40"), ("fail_at", "-1")]
+    }
+    fn setup(&self, params: &Params, resolution: usize) -> anyhow::Result<Setup<2>> {
+        EllipticDrop.setup(params, resolution)
+    }
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bench-suite-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn request(out: &Path, options: &[(&str, &str)]) -> RunRequest {
+    RunRequest {
+        case: "elliptic-drop".into(),
+        variant: "exact".into(),
+        resolution: Some(10),
+        options: options
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
+        out: Some(out.to_path_buf()),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn exact_flow_runs_to_the_end_with_zero_errors_and_writes_its_files() {
+    let out = scratch("exact");
+    let req = request(&out, &[("steps", "60")]);
+    let r = run_with(&DropWithDefaults, &req, &ExactDrop::boxed).unwrap();
+    let s = &r.summary;
+    assert!(s.stable && s.failure.is_none(), "{s:?}");
+    assert_eq!(s.steps, 60);
+    assert_eq!(s.params["t_reached"], serde_json::json!(0.0076));
+    assert_eq!(s.dim, 2);
+    assert_eq!(
+        s.particles,
+        sph_core::geometry::lattice_sphere(Vector::<2>::zeros(), 1.0, 0.1).len()
+    );
+    // The user's value wins over the case default; the other default applies.
+    assert_eq!(s.options["steps"], "60");
+    assert_eq!(s.options["fail_at"], "-1");
+    for k in ["semi_axis_error", "shape_rms", "energy_drift"] {
+        assert!(s.errors[k].abs() < 1e-9, "{k} = {}", s.errors[k]);
+    }
+    assert!(s.timings.contains_key("move"));
+    let expected = s.particles as f64 * s.steps as f64 / s.wall_s;
+    assert!((s.updates_per_s - expected).abs() <= 1e-9 * expected);
+    for k in ["c0", "dx", "h", "dt_bound", "dt_min", "dt_max"] {
+        assert!(s.params.contains_key(k), "params lack {k}");
+    }
+    assert_eq!(s.params["c0"], serde_json::json!(1400.0));
+    // Files: the summary (the same object), the curve, the final snapshot; no failure files.
+    let back = read_summary(&out.join("summary.json")).unwrap();
+    assert_eq!(
+        (&back.case, back.steps, back.stable, &back.options),
+        (&s.case, s.steps, s.stable, &s.options)
+    );
+    assert_eq!(
+        back.errors.keys().collect::<Vec<_>>(),
+        s.errors.keys().collect::<Vec<_>>()
+    );
+    for (k, v) in &s.errors {
+        assert!(
+            (back.errors[k] - v).abs() <= 1e-12 * v.abs().max(1e-300),
+            "{k}"
+        );
+    }
+    let curve = std::fs::read_to_string(out.join("semi_axis.csv")).unwrap();
+    assert!(curve.starts_with("t,b,exact\n"));
+    // t = 0 and every step (each crosses a sample time at this coarse step), no duplicate end.
+    assert_eq!(curve.lines().count(), 1 + 61);
+    assert!(out.join("final.vtp").exists());
+    assert!(!out.join("last_good.vtp").exists());
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn a_blow_up_keeps_the_last_good_state_and_reports_unstable() {
+    let out = scratch("blowup");
+    // A stale file from an earlier run must not survive.
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("final.vtp"), "stale").unwrap();
+    let req = request(&out, &[("steps", "400"), ("fail_at", "250")]);
+    let r = run_with(&DropWithDefaults, &req, &ExactDrop::boxed).unwrap();
+    let s = &r.summary;
+    assert!(!s.stable);
+    let f = s.failure.as_deref().unwrap();
+    assert!(
+        f.contains("blow-up") && f.contains("velocity") && f.contains("particle 3"),
+        "{f}"
+    );
+    assert_eq!(s.steps, 250);
+    assert!(
+        s.errors.is_empty(),
+        "no metric from a failed run: {:?}",
+        s.errors
+    );
+    assert!(!out.join("final.vtp").exists());
+    let cp = Checkpoint::<2>::read(&out.join("last_good.ckpt")).unwrap();
+    assert!(
+        (150..=250).contains(&cp.step),
+        "checkpoint at step {}",
+        cp.step
+    );
+    assert!(out.join("last_good.vtp").exists());
+    // The curve up to the failure is still written.
+    let curve = std::fs::read_to_string(out.join("semi_axis.csv")).unwrap();
+    assert!(curve.lines().count() > 100);
+    let back = read_summary(&out.join("summary.json")).unwrap();
+    assert_eq!(back.failure.as_deref(), Some(f));
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn unknown_options_parameters_and_unimplemented_variants_are_clear_errors() {
+    let out = scratch("errors");
+    let e = run_with(
+        &DropWithDefaults,
+        &request(&out, &[("stesp", "3")]),
+        &ExactDrop::boxed,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("unknown option 'stesp=3'") && e.contains("known: fail_at, steps"),
+        "{e}"
+    );
+    for variant in ["isph", "sph-ale", "fvpm"] {
+        let req = RunRequest {
+            case: "taylor-green".into(),
+            variant: variant.into(),
+            ..Default::default()
+        };
+        let e = format!("{:#}", run(&req).unwrap_err());
+        assert!(
+            e.contains(&format!("variant '{variant}' is not implemented yet")),
+            "{e}"
+        );
+    }
+    let req = RunRequest {
+        case: "taylor-green".into(),
+        variant: "wcsph".into(),
+        set: vec![("reynolds".into(), "10".into())],
+        ..Default::default()
+    };
+    let e = format!("{:#}", run(&req).unwrap_err());
+    assert!(
+        e.contains("'reynolds'") && e.contains("known: re, perturb, pb"),
+        "{e}"
+    );
+}
