@@ -248,6 +248,14 @@ pub fn run_with<const D: usize>(
         let step = solver.step();
         wall_s += t0.elapsed().as_secs_f64();
         match step {
+            Ok(info) if !(info.dt > 0.0 && info.dt.is_finite()) => {
+                failure = Some(format!(
+                    "time step {:e} at t = {:e}: the run cannot advance",
+                    info.dt,
+                    solver.time()
+                ));
+                break;
+            }
             Ok(info) => {
                 stats.dt_min = stats.dt_min.min(info.dt);
                 stats.dt_max = stats.dt_max.max(info.dt);

@@ -1,131 +1,32 @@
-//! The runner end to end, driven by a test solver that moves the elliptic drop with the exact
-//! flow (so every metric must vanish) and can blow up on purpose at a given step.
+//! The runner end to end, driven by a scripted solver that moves the elliptic drop with the
+//! exact flow (so every metric must vanish) and can blow up on purpose at a given step.
+
+mod common;
 
 use bench_suite::cases::elliptic_drop::{DropOde, EllipticDrop};
 use bench_suite::cases::{Case, CaseInfo, Setup};
 use bench_suite::params::Params;
 use bench_suite::run::{read_summary, run, run_with, RunRequest};
-use sph_core::diagnostics::BlowUp;
+use common::Scripted;
 use sph_core::io::Checkpoint;
-use sph_core::solver::{Fields, Probe, StepInfo, Timings};
-use sph_core::{OptionMap, ParticleSet, Scene, Solver, SolverError, Vector};
+use sph_core::{OptionMap, ParticleSet, Scene, Solver, Vector};
 use std::path::{Path, PathBuf};
 
-/// The exact elliptic drop as a "solver": x = x0 a(t), y = y0 / a(t), u = -A x, v = A y.
-struct ExactDrop {
-    initial: ParticleSet<2>,
-    fluid: ParticleSet<2>,
-    walls: ParticleSet<2>,
-    ode: DropOde,
-    t: f64,
-    t_end: f64,
-    steps: u64,
-    dt: f64,
-    fail_at: Option<u64>,
-    h: f64,
-    timings: Timings,
-}
-
-impl ExactDrop {
-    fn boxed(
-        scene: &Scene<2>,
-        options: &mut OptionMap,
-    ) -> anyhow::Result<Box<dyn Solver<2> + Send>> {
-        let steps: u32 = options.take("steps", 50)?;
-        let fail: i64 = options.take("fail_at", -1)?;
-        Ok(Box::new(Self {
-            initial: scene.fluid.clone(),
-            fluid: scene.fluid.clone(),
-            walls: scene.walls.clone(),
-            ode: DropOde::default(),
-            t: 0.0,
-            t_end: scene.t_end,
-            steps: 0,
-            // Not a divisor of t_end: the solver shortens its last step.
-            dt: scene.t_end / (f64::from(steps) - 0.5),
-            fail_at: u64::try_from(fail).ok(),
-            h: 1.3 * scene.dx,
-            timings: Timings::default(),
-        }))
+/// The exact elliptic drop: x = x0 a(t), y = y0 / a(t), u = -A x, v = A y.
+fn drop_motion(initial: &ParticleSet<2>, fluid: &mut ParticleSet<2>, t: f64) {
+    let s = DropOde::default().at(t);
+    for i in 0..fluid.len() {
+        let x0 = initial.x[i];
+        fluid.x[i] = Vector::<2>::new(x0[0] * s.a, x0[1] / s.a);
+        fluid.v[i] = Vector::<2>::new(-s.strain * fluid.x[i][0], s.strain * fluid.x[i][1]);
     }
 }
 
-impl Solver<2> for ExactDrop {
-    fn new(scene: &Scene<2>, options: &mut OptionMap) -> Result<Self, SolverError> {
-        let _ = (scene, options);
-        Err(SolverError::Unsupported(
-            "built through ExactDrop::boxed".into(),
-        ))
-    }
-    fn step(&mut self) -> Result<StepInfo, SolverError> {
-        if Some(self.steps) == self.fail_at {
-            return Err(SolverError::BlowUp(BlowUp::NonFinite {
-                field: "velocity".into(),
-                particle: 3,
-                id: 3,
-                value: f64::NAN,
-                time: self.t,
-            }));
-        }
-        let dt = self.dt.min(self.t_end - self.t);
-        self.t += dt;
-        self.steps += 1;
-        let s = self.ode.at(self.t);
-        let (fluid, initial) = (&mut self.fluid, &self.initial);
-        self.timings.time("move", || {
-            for i in 0..fluid.len() {
-                let x0 = initial.x[i];
-                fluid.x[i] = Vector::<2>::new(x0[0] * s.a, x0[1] / s.a);
-                fluid.v[i] = Vector::<2>::new(-s.strain * fluid.x[i][0], s.strain * fluid.x[i][1]);
-            }
-        });
-        Ok(StepInfo {
-            step: self.steps,
-            time: self.t,
-            dt,
-            iterations: 0,
-        })
-    }
-    fn time(&self) -> f64 {
-        self.t
-    }
-    fn steps(&self) -> u64 {
-        self.steps
-    }
-    fn fields(&self) -> Fields<'_, 2> {
-        Fields {
-            fluid: &self.fluid,
-            walls: &self.walls,
-        }
-    }
-    fn timings(&self) -> &Timings {
-        &self.timings
-    }
-    fn name(&self) -> &'static str {
-        "exact-drop"
-    }
-    fn smoothing_length(&self) -> f64 {
-        self.h
-    }
-    fn checkpoint(&self) -> Checkpoint<2> {
-        Checkpoint {
-            time: self.t,
-            step: self.steps,
-            fluid: self.fluid.clone(),
-            walls: self.walls.clone(),
-            values: vec![],
-            arrays: vec![],
-        }
-    }
-    fn restore(&mut self, cp: &Checkpoint<2>) -> Result<(), SolverError> {
-        self.t = cp.time;
-        self.steps = cp.step;
-        self.fluid = cp.fluid.clone();
-        Ok(())
-    }
-    fn probe(&self, _x: &Vector<2>) -> Option<Probe<2>> {
-        None
-    }
+fn exact_drop(
+    scene: &Scene<2>,
+    options: &mut OptionMap,
+) -> anyhow::Result<Box<dyn Solver<2> + Send>> {
+    Scripted::boxed(scene, options, drop_motion)
 }
 
 /// The elliptic drop with default options, to check that a default applies only where the
@@ -168,7 +69,7 @@ fn request(out: &Path, options: &[(&str, &str)]) -> RunRequest {
 fn exact_flow_runs_to_the_end_with_zero_errors_and_writes_its_files() {
     let out = scratch("exact");
     let req = request(&out, &[("steps", "60")]);
-    let r = run_with(&DropWithDefaults, &req, &ExactDrop::boxed).unwrap();
+    let r = run_with(&DropWithDefaults, &req, &exact_drop).unwrap();
     let s = &r.summary;
     assert!(s.stable && s.failure.is_none(), "{s:?}");
     assert_eq!(s.steps, 60);
@@ -223,7 +124,7 @@ fn a_blow_up_keeps_the_last_good_state_and_reports_unstable() {
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("final.vtp"), "stale").unwrap();
     let req = request(&out, &[("steps", "400"), ("fail_at", "250")]);
-    let r = run_with(&DropWithDefaults, &req, &ExactDrop::boxed).unwrap();
+    let r = run_with(&DropWithDefaults, &req, &exact_drop).unwrap();
     let s = &r.summary;
     assert!(!s.stable);
     let f = s.failure.as_deref().unwrap();
@@ -259,7 +160,7 @@ fn unknown_options_parameters_and_unimplemented_variants_are_clear_errors() {
     let e = run_with(
         &DropWithDefaults,
         &request(&out, &[("stesp", "3")]),
-        &ExactDrop::boxed,
+        &exact_drop,
     )
     .unwrap_err()
     .to_string();
