@@ -48,7 +48,7 @@ pub struct RunArgs {
     /// End time (default: the case's).
     #[arg(long)]
     pub t_end: Option<f64>,
-    /// Output folder (default: runs/<case>-<variant>-<resolution>).
+    /// Output folder (default: `runs/<case>-<variant>-<resolution>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the run summary as one JSON object on stdout, and nothing else there.

@@ -9,7 +9,7 @@
 //! | [`run`] | the runner: one case, one variant, one resolution; its `RunSummary` |
 //! | [`params`] | `--set key=value` case parameters |
 //! | [`metrics`] | relative error norms, RMS, curve interpolation |
-//! | [`reference`] | reference tables (`data/*.csv`) |
+//! | [`reference`](mod@reference) | reference tables (`data/*.csv`) |
 //! | [`rng`] | a small deterministic random generator for lattice jitter |
 
 pub mod cases;

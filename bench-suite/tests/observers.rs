@@ -69,8 +69,20 @@ fn dam_break_at_rest() {
     // The front is the column's last particle, the wall height the column height (2a).
     assert!((front[0][1] - (1.0 - 0.05)).abs() < 1e-12, "{front:?}");
     assert!((height[5][1] - 1.0).abs() < 0.01 / 10.0, "{height:?}");
-    // Martin & Moyce points up to T = 3.3 with Z < 3.8: 12 of them; the RMS of a column
-    // that never moves is large.
-    assert!(r.summary.errors["front_rms"] > 1.0);
+    // A column that never moves stays at Z = 1 - dx / (2a): its RMS against the 13 Martin &
+    // Moyce points with 0 < T and Z < 3.8 follows from the table alone.
+    let z = 1.0 - 0.05;
+    let used: Vec<f64> = bench_suite::cases::dam_break::martin_moyce()
+        .into_iter()
+        .filter(|&(t, zr)| t > 0.0 && zr < 3.8)
+        .map(|(_, zr)| z - zr)
+        .collect();
+    assert_eq!(used.len(), 13);
+    let expected = (used.iter().map(|d| d * d).sum::<f64>() / 13.0).sqrt();
+    assert!(
+        (r.summary.errors["front_rms"] - expected).abs() < 1e-12,
+        "{:?}",
+        r.summary.errors
+    );
     std::fs::remove_dir_all(&r.out_dir).unwrap();
 }

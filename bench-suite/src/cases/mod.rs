@@ -1,6 +1,13 @@
 //! The test cases of CASES.md: the registry, what a case provides ([`Case`]) and what watches
 //! a run of it ([`Observer`]), and the pieces several cases share (tank walls, free-surface
 //! level). One file per case.
+//!
+//! Adding a case: write `src/cases/<name>.rs` with a unit struct implementing [`Case`] (its
+//! [`CaseInfo`] with the CASES.md name, resolution meaning and `--set` parameters; `setup`
+//! building the [`Scene`] and an [`Observer`] that records the CASES.md curves and computes
+//! the CASES.md metrics), copy its reference table into `data/` and load it through
+//! [`crate::reference`](mod@crate::reference), compute norms with [`crate::metrics`], then list the struct in
+//! [`CASES`] (and take its name out of [`PLANNED`]).
 
 pub mod dam_break;
 pub mod elliptic_drop;
