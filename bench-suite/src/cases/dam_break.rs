@@ -2,7 +2,9 @@
 //! (Martin & Moyce 1952; Koshizuka & Oka 1996). The surge front is compared with Martin &
 //! Moyce's Table 2.
 
-use super::{json, surface_level, Case, CaseInfo, Curve, Observer, OpenTank, Outcome, Setup};
+use super::{
+    json_values, surface_level, Case, CaseInfo, Curve, Observer, OpenTank, Outcome, Setup,
+};
 use crate::metrics::rms_against;
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, MARTIN_MOYCE};
@@ -138,7 +140,7 @@ impl Case<2> for DamBreak {
             walls: tank.walls,
             t_end: T_END * time_scale,
         };
-        let derived = [
+        let derived = json_values([
             ("c0", c0),
             ("g", G),
             ("rho0", RHO0),
@@ -148,10 +150,7 @@ impl Case<2> for DamBreak {
             ("tank_length", length),
             ("tank_height", height),
             ("u_ref", u_ref),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), json(v)))
-        .collect();
+        ]);
         let spec = GridSpec::new(
             tank.domain_min,
             tank.domain_max,

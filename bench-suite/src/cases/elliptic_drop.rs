@@ -2,7 +2,7 @@
 //! (Monaghan 1994, J. Comput. Phys. 110:399). The flow stays `u = -A x`, `v = A y` with
 //! semi-axes `a` and `1/a`, `dA/dt = A^2 (a^4 - 1)/(a^4 + 1)`, `da/dt = -a A`.
 
-use super::{json, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::metrics::rms;
 use crate::params::{ParamSpec, Params};
 use anyhow::Result;
@@ -218,14 +218,11 @@ impl Reference {
         let shape_rms = rms(dists) / b;
         let kinetic = integrals(fluid, 0.0, RHO0, None).kinetic;
         let energy_drift = (kinetic - self.kinetic0).abs() / self.kinetic0;
-        [
+        metric_map([
             ("semi_axis_error", semi_axis_error),
             ("shape_rms", shape_rms),
             ("energy_drift", energy_drift),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
+        ])
     }
 }
 
@@ -267,17 +264,14 @@ impl Case<2> for EllipticDrop {
             walls: ParticleSet::new(),
             t_end: T_END,
         };
-        let derived = [
+        let derived = json_values([
             ("c0", C0),
             ("rho0", RHO0),
             ("dx", dx),
             ("a0", A0),
             ("p_centre", p_c),
             ("u_max", A0 * RADIUS),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), json(v)))
-        .collect();
+        ]);
         let observer = DropObserver {
             reference,
             ode: DropOde::default(),

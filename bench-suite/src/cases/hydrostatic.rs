@@ -1,6 +1,9 @@
 //! hydrostatic: water at rest in an open tank must stay at rest with `p = rho0 g (H - y)`.
 
-use super::{json, surface_level, Case, CaseInfo, Curve, Observer, OpenTank, Outcome, Setup};
+use super::{
+    json_values, metric_map, surface_level, Case, CaseInfo, Curve, Observer, OpenTank, Outcome,
+    Setup,
+};
 use crate::metrics::ErrorNorms;
 use crate::params::{ParamSpec, Params};
 use anyhow::Result;
@@ -117,7 +120,7 @@ impl Case<2> for Hydrostatic {
             walls: tank.walls,
             t_end,
         };
-        let derived = [
+        let derived = json_values([
             ("c0", c0),
             ("g", G),
             ("rho0", RHO0),
@@ -125,10 +128,7 @@ impl Case<2> for Hydrostatic {
             ("tank_width", width),
             ("tank_height", height),
             ("u_ref", u_ref),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), json(v)))
-        .collect();
+        ]);
         let observer = RestObserver {
             depth,
             dx,
@@ -180,14 +180,11 @@ impl Observer<2> for RestObserver {
             self.dx / 4.0,
         );
         let speed = integrals(s.fields().fluid, s.time(), RHO0, None).max_speed;
-        let metrics = [
+        let metrics = metric_map([
             ("pressure_linf", pressure_linf(&profile, self.depth)),
             ("max_velocity", speed / (G * self.depth).sqrt()),
             ("surface_drift", (level - self.depth).abs() / self.depth),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect();
+        ]);
         curves.push(Curve {
             file: "pressure_profile.csv",
             header: &["y", "p", "exact"],

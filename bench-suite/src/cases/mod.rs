@@ -230,6 +230,19 @@ pub fn json(v: f64) -> serde_json::Value {
     serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)
 }
 
+/// Named numbers as JSON values, for [`Setup::derived`].
+pub fn json_values<const N: usize>(pairs: [(&str, f64); N]) -> BTreeMap<String, serde_json::Value> {
+    pairs
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), json(v)))
+        .collect()
+}
+
+/// Named metrics, for [`Outcome::metrics`].
+pub fn metric_map<const N: usize>(pairs: [(&str, f64); N]) -> BTreeMap<String, f64> {
+    pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,7 +4,7 @@
 //! `u = -U e^{bt} cos(2 pi x) sin(2 pi y)`, `v = U e^{bt} sin(2 pi x) cos(2 pi y)`,
 //! `p = -(U^2 e^{2bt} / 4)(cos 4 pi x + cos 4 pi y)`, `b = -8 pi^2 / re`.
 
-use super::{json, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::metrics::{weighted_mean, ErrorNorms};
 use crate::params::{ParamSpec, Params};
 use crate::rng::SplitMix64;
@@ -102,15 +102,12 @@ pub struct Errors {
 impl Errors {
     /// The metrics by name.
     pub fn to_map(&self) -> BTreeMap<String, f64> {
-        [
+        metric_map([
             ("velocity_l1", self.velocity_l1),
             ("velocity_l2", self.velocity_l2),
             ("decay_error", self.decay_error),
             ("pressure_l1", self.pressure_l1),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), v))
-        .collect()
+        ])
     }
 }
 
@@ -202,16 +199,13 @@ impl Case<2> for TaylorGreen {
             walls: ParticleSet::new(),
             t_end: T_END,
         };
-        let derived = [
+        let derived = json_values([
             ("c0", C0),
             ("nu", U / re),
             ("dx", dx),
             ("rho0", RHO0),
             ("u_max", U),
-        ]
-        .into_iter()
-        .map(|(k, v)| (k.to_string(), json(v)))
-        .collect();
+        ]);
         Ok(Setup {
             scene,
             derived,
