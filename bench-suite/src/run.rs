@@ -335,6 +335,10 @@ pub fn run_with<const D: usize>(
             .map(|(k, v)| (k.to_string(), json(v))),
     );
     all_params.insert("wall_particles".into(), scene.walls.len().into());
+    if failure.is_some() {
+        all_params.insert("last_good_t".into(), json(last_good.time));
+        all_params.insert("last_good_step".into(), last_good.step.into());
+    }
     if stats.iterations > 0 {
         all_params.insert("linear_iterations".into(), stats.iterations.into());
     }
