@@ -145,6 +145,7 @@ fn a_blow_up_keeps_the_last_good_state_and_reports_unstable() {
         "checkpoint at step {}",
         cp.step
     );
+    assert_eq!(s.params["last_good_step"], serde_json::json!(cp.step));
     assert!(out.join("last_good.vtp").exists());
     // The curve up to the failure is still written.
     let curve = std::fs::read_to_string(out.join("semi_axis.csv")).unwrap();
