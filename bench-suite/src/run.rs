@@ -213,6 +213,7 @@ pub fn run_with<const D: usize>(
     }
     let setup_clock = Instant::now();
     let mut solver = make(&scene, &mut options)?;
+    solver.set_end_time(t_end);
     options
         .finish()
         .map_err(|e| anyhow::anyhow!("--opt for {}: {e}", req.variant))?;

@@ -9,6 +9,7 @@ use crate::metrics::rms_against;
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, MARTIN_MOYCE};
 use anyhow::Result;
+use sph_core::boundary::WallSlip;
 use sph_core::geometry::lattice_box;
 use sph_core::scene::fluid_from_positions;
 use sph_core::{CellList, GridSpec, Physics, Scene, Solver, Vector};
@@ -132,6 +133,12 @@ impl Case<2> for DamBreak {
             physics: Physics {
                 gravity: Some(Vector::<2>::new(0.0, -G)),
                 viscosity: (nu > 0.0).then_some(nu),
+                // Inviscid: the walls exert no shear.
+                wall_slip: if nu > 0.0 {
+                    WallSlip::NoSlip
+                } else {
+                    WallSlip::FreeSlip
+                },
                 walls: true,
                 free_surface: true,
                 ..Default::default()
@@ -140,7 +147,7 @@ impl Case<2> for DamBreak {
             walls: tank.walls,
             t_end: T_END * time_scale,
         };
-        let derived = json_values([
+        let mut derived = json_values([
             ("c0", c0),
             ("g", G),
             ("rho0", RHO0),
@@ -151,6 +158,10 @@ impl Case<2> for DamBreak {
             ("tank_height", height),
             ("u_ref", u_ref),
         ]);
+        derived.insert(
+            "wall_slip".into(),
+            format!("{:?}", scene.physics.wall_slip).into(),
+        );
         let spec = GridSpec::new(
             tank.domain_min,
             tank.domain_max,
@@ -254,6 +265,7 @@ mod tests {
         assert_eq!(sc.fluid.len(), 10 * 20);
         assert!(sc.physics.walls && sc.physics.free_surface && sc.physics.gravity.is_some());
         assert!(sc.physics.viscosity.is_none());
+        assert_eq!(sc.physics.wall_slip, WallSlip::FreeSlip);
         assert!(sc.c0 >= 10.0 * (2.0 * G * 2.0 * A).sqrt() - 1e-9);
         assert!((sc.t_end * (2.0 * G / A).sqrt() - T_END).abs() < 1e-12);
         let dx = sc.dx;
@@ -278,5 +290,6 @@ mod tests {
         let s = DamBreak.setup(&p, 10).unwrap();
         assert_eq!(s.scene.fluid.len(), 100);
         assert_eq!(s.scene.physics.viscosity, Some(1e-6));
+        assert_eq!(s.scene.physics.wall_slip, WallSlip::NoSlip);
     }
 }

@@ -88,6 +88,9 @@ impl Solver<2> for Scripted {
             iterations: 0,
         })
     }
+    fn set_end_time(&mut self, t_end: f64) {
+        self.t_end = t_end;
+    }
     fn time(&self) -> f64 {
         self.t
     }
