@@ -3,6 +3,12 @@
 //!
 //! `u = -U e^{bt} cos(2 pi x) sin(2 pi y)`, `v = U e^{bt} sin(2 pi x) cos(2 pi y)`,
 //! `p = -(U^2 e^{2bt} / 4)(cos 4 pi x + cos 4 pi y)`, `b = -8 pi^2 / re`.
+//!
+//! Background pressure (`--set pb`): the scene's pressure is `pb + p`. The default `rho0 U^2 / 2`
+//! is the least that keeps the initial pressure non-negative. PySPH's `rho0 c0^2` is meant for
+//! the transport-velocity formulation; with the standard pressure gradient its zeroth-order
+//! error dominates (wcsph at N = 30: velocity_l1 0.15 at t = 0.02 with pb = 100, 0.004 with
+//! pb = 0.5).
 
 use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::metrics::{weighted_mean, ErrorNorms};
@@ -40,8 +46,8 @@ const PARAMS: &[ParamSpec] = &[
     },
     ParamSpec {
         name: "pb",
-        default: "100",
-        help: "background pressure (default rho0 c0^2, PySPH's p0)",
+        default: "0.5",
+        help: "background pressure; default rho0 U^2 / 2, the least that keeps p >= 0 at t = 0",
     },
 ];
 
