@@ -4,11 +4,12 @@
 //! `u = -U e^{bt} cos(2 pi x) sin(2 pi y)`, `v = U e^{bt} sin(2 pi x) cos(2 pi y)`,
 //! `p = -(U^2 e^{2bt} / 4)(cos 4 pi x + cos 4 pi y)`, `b = -8 pi^2 / re`.
 //!
-//! Background pressure (`--set pb`): the scene's pressure is `pb + p`. The default `rho0 U^2 / 2`
-//! is the least that keeps the initial pressure non-negative. PySPH's `rho0 c0^2` is meant for
-//! the transport-velocity formulation; with the standard pressure gradient its zeroth-order
-//! error dominates (wcsph at N = 30: velocity_l1 0.15 at t = 0.02 with pb = 100, 0.004 with
-//! pb = 0.5).
+//! Background pressure (`--set pb`): the scene's pressure is `pb + p`. The default is 0:
+//! with the symmetric pressure gradient a background pressure only adds its zeroth-order
+//! error on a disordered particle set, and wcsph's shifting already keeps the particles
+//! ordered (wcsph defaults, N = 50, t = 2: velocity_l1 0.0086 with pb = 0, 0.010 with 0.1,
+//! 0.026 with 0.5, 0.048 with 1, 0.25 with 5). PySPH's `rho0 c0^2` is meant for the
+//! transport-velocity formulation.
 
 use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::metrics::{weighted_mean, ErrorNorms};
@@ -46,8 +47,8 @@ const PARAMS: &[ParamSpec] = &[
     },
     ParamSpec {
         name: "pb",
-        default: "0.5",
-        help: "background pressure; default rho0 U^2 / 2, the least that keeps p >= 0 at t = 0",
+        default: "0",
+        help: "background pressure (wcsph is most accurate with 0 here)",
     },
 ];
 
@@ -165,6 +166,16 @@ pub fn positions(n: usize, perturb: f64) -> Vec<Vector<2>> {
 }
 
 impl Case<2> for TaylorGreen {
+    /// WCSPH needs particle shifting here (plain WCSPH loses the vortex, L1 ~ 0.9 at t = 2),
+    /// with a wide kernel and strong shifting: at N = 50, hdx = 1.7 and shift_coeff = 8 give
+    /// velocity_l1 0.009 where the 1.3 / 4 defaults give 0.45.
+    fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
+        match variant {
+            "wcsph" => &[("shifting", "on"), ("hdx", "1.7"), ("shift_coeff", "8")],
+            _ => &[],
+        }
+    }
+
     fn info(&self) -> &'static CaseInfo {
         &INFO
     }
