@@ -1,8 +1,10 @@
 //! The command line of DESIGN.md section 4 (clap derive) and what each command prints.
 
-use crate::cases::{self, CASES};
+use crate::cases::CASES;
 use crate::params::parse_pairs;
 use crate::run::{self, RunRequest, RunSummary};
+use crate::study::{self, Study};
+use crate::variants::cannot_run;
 use crate::variants::VARIANTS;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
@@ -26,6 +28,40 @@ pub enum Command {
     List,
     /// Runs one case with one variant at one resolution.
     Run(RunArgs),
+    /// Runs a study (built-in name or TOML file): results.csv, plots, REPORT.md, index.html.
+    Study(StudyArgs),
+    /// The variant and resolution that reach a target error in the least time.
+    Recommend(RecommendArgs),
+}
+
+/// Arguments of `bench-suite study`.
+#[derive(Debug, Args)]
+pub struct StudyArgs {
+    /// A built-in study (`default`, `smoke`, `nextmuse`) or a study file (.toml).
+    pub study: String,
+    /// Output folder (default: `report/<study name>`; the default study: `report`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress lines on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `bench-suite recommend`.
+#[derive(Debug, Args)]
+pub struct RecommendArgs {
+    /// A study's results.csv.
+    #[arg(long)]
+    pub results: PathBuf,
+    /// Case (as in the results: `lid-cavity`, `lid-cavity[re=1000]`).
+    #[arg(long)]
+    pub case: String,
+    /// Largest acceptable error; without it, the Pareto front of error against time.
+    #[arg(long)]
+    pub target_error: Option<f64>,
+    /// Metric to rank by (default: the case's first CASES.md metric in the results).
+    #[arg(long)]
+    pub metric: Option<String>,
 }
 
 /// Arguments of `bench-suite run`.
@@ -101,8 +137,14 @@ pub fn list_text() -> String {
             params,
             i.summary
         );
+        let cannot: Vec<String> = VARIANTS
+            .iter()
+            .filter_map(|v| cannot_run(c, v.name).map(|w| format!("{} ({w})", v.name)))
+            .collect();
+        if !cannot.is_empty() {
+            let _ = writeln!(s, "  {:<16} cannot run with: {}", "", cannot.join(", "));
+        }
     }
-    let _ = writeln!(s, "  (not implemented yet: {})", cases::PLANNED.join(", "));
     s.push_str("variants:\n");
     for v in VARIANTS {
         let status = if v.implemented {
@@ -112,7 +154,8 @@ pub fn list_text() -> String {
         };
         let _ = writeln!(s, "  {:<16} {status}{}", v.name, v.summary);
     }
-    s.push_str("studies:\n  (none yet)\n");
+    s.push_str("studies:\n");
+    s.push_str(&study::list_text());
     s
 }
 
@@ -161,6 +204,23 @@ fn run_command(args: &RunArgs) -> Result<ExitCode> {
     })
 }
 
+/// Runs a study into `out` (default `report/<name>`) and says where the report is.
+fn study_command(name: &str, out: Option<PathBuf>, quiet: bool) -> Result<ExitCode> {
+    let s = Study::load(name)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("report").join(&s.name));
+    let clock = std::time::Instant::now();
+    let records = study::run_study(&s, &out, quiet)?;
+    let failed = records.iter().filter(|r| !r.summary.stable).count();
+    eprintln!(
+        "study '{}': {} runs ({failed} failed) in {:.1} s; report: {}",
+        s.name,
+        records.len(),
+        clock.elapsed().as_secs_f64(),
+        out.join("index.html").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Runs the command line; errors go to stderr with exit code 1, an unstable run exits with 2.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -170,11 +230,21 @@ pub fn main() -> ExitCode {
             Ok(ExitCode::SUCCESS)
         }
         Some(Command::Run(args)) => run_command(args),
-        None => {
-            print!("{}", list_text());
-            eprintln!("bench-suite: the default study is not implemented yet; run one case with `bench-suite run <case> --variant wcsph`");
-            Ok(ExitCode::FAILURE)
-        }
+        Some(Command::Study(args)) => study_command(&args.study, args.out.clone(), args.quiet),
+        Some(Command::Recommend(a)) => crate::study::read_results(&a.results)
+            .and_then(|rows| {
+                crate::recommend::recommend_text(
+                    &rows,
+                    &a.case,
+                    a.target_error,
+                    a.metric.as_deref(),
+                )
+            })
+            .map(|t| {
+                print!("{t}");
+                ExitCode::SUCCESS
+            }),
+        None => study_command("default", Some(PathBuf::from("report")), false),
     };
     result.unwrap_or_else(|e| {
         eprintln!("error: {e:#}");

@@ -11,12 +11,20 @@
 //! | [`metrics`] | relative error norms, RMS, curve interpolation |
 //! | [`reference`](mod@reference) | reference tables (`data/*.csv`) |
 //! | [`rng`] | a small deterministic random generator for lattice jitter |
+//! | [`study`] | studies (TOML): cases x variants x resolutions, `results.csv` |
+//! | [`report`] | a study's charts, `REPORT.md` and `index.html` |
+//! | [`plot`] | charts and particle scatter plots (plotters) |
+//! | [`recommend`] | the variant recommendation from a results table |
 
 pub mod cases;
 pub mod cli;
 pub mod metrics;
 pub mod params;
+pub mod plot;
+pub mod recommend;
 pub mod reference;
+pub mod report;
 pub mod rng;
 pub mod run;
+pub mod study;
 pub mod variants;

@@ -127,6 +127,64 @@ pub fn rms_against(
     (rms(diffs.iter().copied()), diffs.len())
 }
 
+/// Centred moving average of `(t, y)` (t increasing) over a window of `width` in `t`.
+pub fn moving_average(t: &[f64], y: &[f64], width: f64) -> Vec<f64> {
+    let half = 0.5 * width;
+    let (mut lo, mut hi, mut sum) = (0usize, 0usize, 0.0);
+    t.iter()
+        .map(|&ti| {
+            while hi < t.len() && t[hi] <= ti + half {
+                sum += y[hi];
+                hi += 1;
+            }
+            while t[lo] < ti - half {
+                sum -= y[lo];
+                lo += 1;
+            }
+            sum / (hi - lo) as f64
+        })
+        .collect()
+}
+
+/// First `t` at which `y` reaches `level` from below, interpolated linearly between samples.
+pub fn first_rise(t: &[f64], y: &[f64], level: f64) -> Option<f64> {
+    (1..t.len()).find_map(|k| {
+        (y[k - 1] < level && y[k] >= level)
+            .then(|| t[k - 1] + (t[k] - t[k - 1]) * (level - y[k - 1]) / (y[k] - y[k - 1]))
+    })
+}
+
+/// Times where `y - mean` changes sign, interpolated linearly.
+pub fn zero_crossings(t: &[f64], y: &[f64]) -> Vec<f64> {
+    let m = y.iter().sum::<f64>() / y.len().max(1) as f64;
+    (1..t.len())
+        .filter_map(|k| {
+            let (a, b) = (y[k - 1] - m, y[k] - m);
+            (a != 0.0 && a.signum() != b.signum())
+                .then(|| t[k - 1] + (t[k] - t[k - 1]) * a / (a - b))
+        })
+        .collect()
+}
+
+/// Indices of the strict local maxima of `y` (interior samples only).
+pub fn local_maxima(y: &[f64]) -> Vec<usize> {
+    (1..y.len().saturating_sub(1))
+        .filter(|&k| y[k] > y[k - 1] && y[k] >= y[k + 1])
+        .collect()
+}
+
+/// Least-squares line `y = slope x + intercept`; `None` with fewer than two distinct `x`.
+pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
+    let n = x.len() as f64;
+    if x.len() < 2 {
+        return None;
+    }
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    (sxx > 0.0).then(|| (sxy / sxx, my - sxy / sxx * mx))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -164,5 +222,29 @@ mod tests {
         assert_eq!(n, 2);
         assert!((r - 2.5f64.sqrt()).abs() < 1e-12);
         assert!((weighted_mean([(1.0, 1.0), (3.0, 5.0)]) - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn series_helpers() {
+        let t: Vec<f64> = (0..101).map(|k| k as f64 * 0.01).collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&x| (2.0 * std::f64::consts::PI * x).cos())
+            .collect();
+        let z = zero_crossings(&t, &y);
+        assert_eq!(z.len(), 2);
+        assert!(
+            (z[0] - 0.25).abs() < 3e-3 && (z[1] - 0.75).abs() < 3e-3,
+            "{z:?}"
+        );
+        assert_eq!(local_maxima(&y), Vec::<usize>::new());
+        assert_eq!(local_maxima(&[0.0, 1.0, 0.0, 2.0, 1.0]), vec![1, 3]);
+        assert!((first_rise(&t, &t, 0.505).unwrap() - 0.505).abs() < 1e-12);
+        assert_eq!(first_rise(&t, &t, 2.0), None);
+        let (a, b) = linear_fit(&[0.0, 1.0, 2.0], &[1.0, 3.0, 5.0]).unwrap();
+        assert!((a - 2.0).abs() < 1e-12 && (b - 1.0).abs() < 1e-12);
+        assert!(linear_fit(&[1.0, 1.0], &[0.0, 1.0]).is_none());
+        let ramp = moving_average(&t, &t, 0.1);
+        assert!((ramp[50] - 0.5).abs() < 1e-9 && (ramp[0] - 0.025).abs() < 1e-9);
     }
 }

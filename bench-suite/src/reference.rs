@@ -8,6 +8,17 @@ pub const MARTIN_MOYCE: &str = include_str!("../data/martin_moyce_front_n2_a2.25
 /// Monaghan (1994) elliptical drop: RK4 solution of the semi-axis ODE (t, a, b, A, p_centre).
 pub const ELLIPTIC_DROP_ODE: &str = include_str!("../data/elliptical_drop_monaghan1994_ode.csv");
 
+/// Ghia, Ghia & Shin (1982) Table I, re = 100: u on the vertical centreline (j, y, u).
+pub const GHIA_RE100_U: &str = include_str!("../data/ghia_re100_u.csv");
+/// Ghia et al. (1982) Table II, re = 100: v on the horizontal centreline (i, x, v).
+pub const GHIA_RE100_V: &str = include_str!("../data/ghia_re100_v.csv");
+/// Ghia et al. (1982) Table I, re = 1000.
+pub const GHIA_RE1000_U: &str = include_str!("../data/ghia_re1000_u.csv");
+/// Ghia et al. (1982) Table II, re = 1000.
+pub const GHIA_RE1000_V: &str = include_str!("../data/ghia_re1000_v.csv");
+/// Buchner (2002) wall pressure of the Colagrossi & Landrini dam break, (t sqrt(g/H), p/(rho g H)).
+pub const BUCHNER: &str = include_str!("../data/buchner2002_pressure_colagrossi_db_pysph.csv");
+
 /// A numeric table: its column headers and its rows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table {
@@ -77,6 +88,13 @@ mod tests {
         assert_eq!(drop.headers.len(), 5);
         assert_eq!(drop.rows.len(), 39);
         assert_eq!(drop.rows[38][0], 0.0076);
+        for g in [GHIA_RE100_U, GHIA_RE100_V, GHIA_RE1000_U, GHIA_RE1000_V] {
+            let t = Table::parse(g).unwrap();
+            assert_eq!((t.headers.len(), t.rows.len()), (3, 17));
+        }
+        let b = Table::parse(BUCHNER).unwrap();
+        assert_eq!(b.headers.len(), 2);
+        assert!(b.rows.len() > 80 && b.rows.iter().all(|r| r[0] >= 0.0 && r[0] < 8.0));
         assert!(Table::parse("# c\nx,y\n1,2\n3\n")
             .unwrap_err()
             .to_string()

@@ -1,8 +1,8 @@
 //! The runner: one case, one variant, one resolution, from the initial scene to `t_end`.
 //!
-//! It builds the scene, applies the case's default method options, steps the solver, lets the
-//! case's observer record its curves, keeps the last good state, and writes `summary.json`,
-//! the curves and `final.vtp` (or `last_good.vtp` and `last_good.ckpt` after a blow-up) into
+//! It builds the scene (of any dimension), applies the case's default method options, steps the solver, lets the
+//! case's observer record its curves (and stop the run at a steady state), keeps the last good state, and writes `summary.json`,
+//! the curves, `final.vtp` and `final.csv` (or `last_good.vtp` and `last_good.ckpt` after a blow-up) into
 //! the output folder. [`run`] is what `bench-suite run` calls and what a study calls per run.
 
 use crate::cases::{self, json, AnyCase, Case, CaseInfo, Outcome};
@@ -10,15 +10,16 @@ use crate::params::Params;
 use crate::variants;
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Deserializer, Serialize};
-use sph_core::io::{write_columns, write_vtp};
+use sph_core::io::{write_columns, write_snapshot_csv, write_vtp};
 use sph_core::{OptionMap, ParticleKind, Scene, Solver};
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// About this many points per time curve (the observer is called when the time crosses
-/// each of `CURVE_SAMPLES` equal intervals of `t_end`, at most once per step).
+/// About this many points per time curve by default (the observer is called when the time
+/// crosses each of [`Observer::samples`](cases::Observer::samples) equal intervals of
+/// `t_end`, at most once per step).
 pub const CURVE_SAMPLES: usize = 400;
 /// The last good state is kept at least every this many steps ...
 pub const CHECKPOINT_STEPS: u64 = 100;
@@ -27,9 +28,10 @@ pub const CHECKPOINT_FRACTION: f64 = 0.02;
 /// A run has reached `t_end` when its time is within this of it.
 pub const END_TOLERANCE: f64 = 1e-12;
 /// Files a run writes whatever the case; removed first so that a rerun leaves no stale one.
-pub const RUN_FILES: [&str; 4] = [
+pub const RUN_FILES: [&str; 5] = [
     "summary.json",
     "final.vtp",
+    "final.csv",
     "last_good.vtp",
     "last_good.ckpt",
 ];
@@ -79,7 +81,7 @@ pub struct RunSummary {
     pub wall_s: f64,
     /// `particles * steps / wall_s`.
     pub updates_per_s: f64,
-    /// Whether the run reached `t_end` without an error.
+    /// Whether the run reached `t_end` (or a steady state before it) without an error.
     pub stable: bool,
     /// The error that stopped the run, if any.
     pub failure: Option<String>,
@@ -121,7 +123,13 @@ pub fn out_dir(req: &RunRequest, resolution: usize) -> PathBuf {
 pub fn run(req: &RunRequest) -> Result<RunOutput> {
     let case = cases::find(&req.case)?;
     variants::require_implemented(&req.variant)?;
+    if let Some(why) = case.unsupported(&req.variant) {
+        anyhow::bail!("{} cannot run '{}': {why}", req.variant, req.case);
+    }
     match case {
+        AnyCase::One(c) => run_with(c, req, &|scene, options| {
+            variants::new_solver::<1>(&req.variant, scene, options)
+        }),
         AnyCase::Two(c) => run_with(c, req, &|scene, options| {
             variants::new_solver::<2>(&req.variant, scene, options)
         }),
@@ -236,13 +244,14 @@ pub fn run_with<const D: usize>(
         observe_s += t0.elapsed().as_secs_f64();
     };
     observe(solver.as_ref(), &mut observer);
-    let sample_dt = t_end / CURVE_SAMPLES as f64;
+    let sample_dt = t_end / observer.samples().max(1) as f64;
     let mut next_sample = sample_dt;
     let mut last_recorded = solver.time();
     let mut last_good = solver.checkpoint();
     let mut wall_s = 0.0;
     let mut stats = StepStats::default();
     let mut failure = None;
+    let mut stopped_early = false;
 
     while solver.time() < t_end - END_TOLERANCE {
         let t0 = Instant::now();
@@ -274,6 +283,10 @@ pub fn run_with<const D: usize>(
             while next_sample <= t {
                 next_sample += sample_dt;
             }
+            if observer.should_stop(solver.as_ref()) {
+                stopped_early = true;
+                break;
+            }
         }
         if solver.steps() >= last_good.step + CHECKPOINT_STEPS
             || t >= last_good.time + CHECKPOINT_FRACTION * t_end
@@ -302,13 +315,12 @@ pub fn run_with<const D: usize>(
             observe(solver.as_ref(), &mut observer);
         }
         let f = solver.fields();
-        write_vtp(
-            &dir.join("final.vtp"),
-            &[
-                (ParticleKind::Fluid, f.fluid),
-                (ParticleKind::Wall, f.walls),
-            ],
-        )?;
+        let sets = [
+            (ParticleKind::Fluid, f.fluid),
+            (ParticleKind::Wall, f.walls),
+        ];
+        write_vtp(&dir.join("final.vtp"), &sets)?;
+        write_snapshot_csv(&dir.join("final.csv"), &sets)?;
         observer.finish(Some(solver.as_ref()))
     };
     for c in &outcome.curves {
@@ -336,6 +348,7 @@ pub fn run_with<const D: usize>(
             .map(|(k, v)| (k.to_string(), json(v))),
     );
     all_params.insert("wall_particles".into(), scene.walls.len().into());
+    all_params.insert("stopped_early".into(), stopped_early.into());
     if failure.is_some() {
         all_params.insert("last_good_t".into(), json(last_good.time));
         all_params.insert("last_good_step".into(), last_good.step.into());

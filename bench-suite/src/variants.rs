@@ -63,6 +63,16 @@ pub fn require_implemented(name: &str) -> Result<&'static VariantInfo> {
     Ok(v)
 }
 
+/// Why `variant` cannot run `case`, if it cannot: the variant is not implemented yet, or
+/// the case names a reason. `list`, studies and reports show it.
+pub fn cannot_run(case: &crate::cases::AnyCase, variant: &str) -> Option<String> {
+    match find(variant) {
+        Err(e) => Some(e.to_string()),
+        Ok(v) if !v.implemented => Some(format!("{} is not implemented yet", v.name)),
+        Ok(v) => case.unsupported(v.name).map(str::to_string),
+    }
+}
+
 /// Builds the solver of `variant` for a scene; the method takes the options it knows.
 pub fn new_solver<const D: usize>(
     variant: &str,

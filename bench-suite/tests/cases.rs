@@ -1,10 +1,11 @@
 //! Every registered case builds a valid scene at a small resolution, with its parameters, and
 //! the command line lists every case and variant.
 
-use bench_suite::cases::{AnyCase, CASES};
+use bench_suite::cases::{AnyCase, Case, CASES};
 use bench_suite::cli::list_text;
 use bench_suite::run::{build, RunRequest, RunSummary};
 use bench_suite::variants::VARIANTS;
+use sph_core::boundary::WallSlip;
 
 fn request(case: &str, set: &[(&str, &str)]) -> RunRequest {
     RunRequest {
@@ -22,9 +23,17 @@ fn request(case: &str, set: &[(&str, &str)]) -> RunRequest {
 #[test]
 fn every_case_builds_a_valid_scene_with_the_common_rules() {
     for c in CASES {
-        let AnyCase::Two(case) = c;
-        let name = c.info().name;
-        let (setup, params, resolution) = build(*case, &request(name, &[])).unwrap();
+        match c {
+            AnyCase::One(case) => check(*case),
+            AnyCase::Two(case) => check(*case),
+        }
+    }
+}
+
+fn check<const D: usize>(case: &dyn Case<D>) {
+    {
+        let name = case.info().name;
+        let (setup, params, resolution) = build(case, &request(name, &[])).unwrap();
         let s = &setup.scene;
         s.validate().unwrap();
         assert_eq!(resolution, 8);
@@ -40,27 +49,38 @@ fn every_case_builds_a_valid_scene_with_the_common_rules() {
         assert!(setup.derived.contains_key("c0"), "{name} reports c0");
         // Every declared parameter reaches the summary.
         let json = params.to_json();
-        for p in c.info().params {
+        for p in case.info().params {
             assert!(json.contains_key(p.name), "{name}: {}", p.name);
         }
-        // Walls: enough layers for a quintic kernel at h = 1.5 dx.
+        // Walls (every wall case has a bottom): enough layers for a quintic kernel at
+        // h = 1.5 dx; free-slip only without viscosity.
         if s.physics.walls {
-            let lowest = s.walls.x.iter().map(|x| x[1]).fold(f64::INFINITY, f64::min);
+            let lowest = s
+                .walls
+                .x
+                .iter()
+                .map(|x| x[D - 1])
+                .fold(f64::INFINITY, f64::min);
             assert!(
                 lowest < -4.5 * s.dx + 0.5 * s.dx + 1e-12,
                 "{name}: walls reach {lowest}"
             );
-            assert!(
-                s.physics.gravity.is_some() && s.physics.free_surface,
-                "{name}"
-            );
+            if s.physics.wall_slip == WallSlip::FreeSlip {
+                assert!(
+                    s.physics.viscosity.is_none() || name == "standing-wave",
+                    "{name}"
+                );
+            }
         }
+        assert!(!case.info().metrics.is_empty(), "{name}");
     }
 }
 
 #[test]
 fn parameters_t_end_and_perturbation_apply() {
-    let AnyCase::Two(tg) = CASES[0];
+    let AnyCase::Two(tg) = CASES[0] else {
+        panic!("taylor-green is 2D")
+    };
     let (a, _, _) = build(
         tg,
         &request("taylor-green", &[("perturb", "0.2"), ("re", "1000")]),

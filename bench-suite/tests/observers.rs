@@ -23,7 +23,9 @@ fn run_frozen(case: &str, resolution: usize) -> RunOutput {
         out: Some(out.clone()),
         ..Default::default()
     };
-    let AnyCase::Two(c) = cases::find(case).unwrap();
+    let AnyCase::Two(c) = cases::find(case).unwrap() else {
+        panic!("{case} is not 2D");
+    };
     let r = run_with(c, &req, &frozen).unwrap();
     assert!(r.summary.stable);
     r

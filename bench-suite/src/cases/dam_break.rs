@@ -52,6 +52,7 @@ static INFO: CaseInfo = CaseInfo {
     resolution: "particles across the column width a",
     default_resolution: 40,
     params: PARAMS,
+    metrics: &["front_rms"],
 };
 
 /// The dam-break case.

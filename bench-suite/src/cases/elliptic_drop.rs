@@ -36,6 +36,7 @@ static INFO: CaseInfo = CaseInfo {
     resolution: "particles across the radius",
     default_resolution: 40,
     params: PARAMS,
+    metrics: &["semi_axis_error", "shape_rms", "energy_drift"],
 };
 
 /// The elliptic-drop case.

@@ -37,6 +37,7 @@ static INFO: CaseInfo = CaseInfo {
     resolution: "particles across the depth H",
     default_resolution: 30,
     params: PARAMS,
+    metrics: &["pressure_linf", "max_velocity", "surface_drift"],
 };
 
 /// The hydrostatic case.

@@ -7,16 +7,24 @@
 //! building the [`Scene`] and an [`Observer`] that records the CASES.md curves and computes
 //! the CASES.md metrics), copy its reference table into `data/` and load it through
 //! [`crate::reference`](mod@crate::reference), compute norms with [`crate::metrics`], then list the struct in
-//! [`CASES`] (and take its name out of [`PLANNED`]).
+//! [`CASES`]. A case that a variant cannot run says why in [`Case::unsupported`].
 
+pub mod channel;
+pub mod couette;
 pub mod dam_break;
+pub mod dam_break_impact;
 pub mod elliptic_drop;
 pub mod hydrostatic;
+pub mod lid_cavity;
+pub mod poiseuille;
+pub mod rotating_square;
+pub mod shock_tube;
+pub mod standing_wave;
 pub mod taylor_green;
 
 use crate::params::{ParamSpec, Params};
 use anyhow::{bail, Result};
-use sph_core::geometry::{layers_for_support, wall_layers_box};
+use sph_core::geometry::{layers_for_support, wall_layers_box, WallSides};
 use sph_core::solver::Probe;
 use sph_core::{ParticleSet, Scene, Solver, Vector};
 use std::collections::BTreeMap;
@@ -34,6 +42,8 @@ pub struct CaseInfo {
     pub default_resolution: usize,
     /// The `--set` parameters with their defaults.
     pub params: &'static [ParamSpec],
+    /// Its CASES.md metric names; the first is the one a recommendation ranks by.
+    pub metrics: &'static [&'static str],
 }
 
 /// One curve a run writes: a CSV file of named columns.
@@ -64,6 +74,16 @@ pub trait Observer<const D: usize> {
     /// The metrics at the end state and every curve. `None` when the run failed: then only
     /// the curves recorded so far are returned, and no metric.
     fn finish(&mut self, solver: Option<&dyn Solver<D>>) -> Outcome;
+    /// Whether the run may stop before `t_end` (a steady state reached); asked after each
+    /// [`record`](Self::record). The default never stops early.
+    fn should_stop(&mut self, _solver: &dyn Solver<D>) -> bool {
+        false
+    }
+    /// How many equal intervals of `t_end` the runner records at (a probe signal that is
+    /// averaged afterwards wants more).
+    fn samples(&self) -> usize {
+        crate::run::CURVE_SAMPLES
+    }
 }
 
 /// A case built at one resolution: the scene, the values it derived, and its observer.
@@ -85,6 +105,10 @@ pub trait Case<const D: usize>: Sync {
     fn default_options(&self, _variant: &str) -> &'static [(&'static str, &'static str)] {
         &[]
     }
+    /// Why `variant` cannot run this case, if it cannot (none by default).
+    fn unsupported(&self, _variant: &str) -> Option<&'static str> {
+        None
+    }
     /// Builds the scene at `resolution` with the parameter values.
     fn setup(&self, params: &Params, resolution: usize) -> Result<Setup<D>>;
 }
@@ -92,6 +116,8 @@ pub trait Case<const D: usize>: Sync {
 /// A registered case, by dimension (the runner is generic over it).
 #[derive(Clone, Copy)]
 pub enum AnyCase {
+    /// A 1D case.
+    One(&'static dyn Case<1>),
     /// A 2D case.
     Two(&'static dyn Case<2>),
 }
@@ -106,13 +132,29 @@ impl AnyCase {
     /// Its description.
     pub fn info(&self) -> &'static CaseInfo {
         match self {
+            AnyCase::One(c) => c.info(),
             AnyCase::Two(c) => c.info(),
         }
     }
     /// Its dimension.
     pub fn dim(&self) -> usize {
         match self {
+            AnyCase::One(_) => 1,
             AnyCase::Two(_) => 2,
+        }
+    }
+    /// Options it sets by default for `variant`.
+    pub fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
+        match self {
+            AnyCase::One(c) => c.default_options(variant),
+            AnyCase::Two(c) => c.default_options(variant),
+        }
+    }
+    /// Why `variant` cannot run this case, if it cannot (shown by `list` and the report).
+    pub fn unsupported(&self, variant: &str) -> Option<&'static str> {
+        match self {
+            AnyCase::One(c) => c.unsupported(variant),
+            AnyCase::Two(c) => c.unsupported(variant),
         }
     }
 }
@@ -120,20 +162,25 @@ impl AnyCase {
 /// Every implemented case, in `list` order.
 pub static CASES: &[AnyCase] = &[
     AnyCase::Two(&taylor_green::TaylorGreen),
+    AnyCase::Two(&lid_cavity::LidCavity),
     AnyCase::Two(&hydrostatic::Hydrostatic),
     AnyCase::Two(&dam_break::DamBreak),
+    AnyCase::Two(&dam_break_impact::DamBreakImpact),
     AnyCase::Two(&elliptic_drop::EllipticDrop),
+    AnyCase::Two(&standing_wave::StandingWave),
+    AnyCase::Two(&poiseuille::Poiseuille),
+    AnyCase::Two(&couette::Couette),
+    AnyCase::Two(&rotating_square::RotatingSquare),
+    AnyCase::One(&shock_tube::ShockTube),
 ];
 
-/// Cases that CASES.md specifies and that are not written yet.
-pub const PLANNED: &[&str] = &[
+/// The core cases of CASES.md (the default study runs these).
+pub const CORE: &[&str] = &[
+    "taylor-green",
     "lid-cavity",
+    "hydrostatic",
+    "dam-break",
     "dam-break-impact",
-    "standing-wave",
-    "poiseuille",
-    "couette",
-    "rotating-square",
-    "shock-tube",
 ];
 
 /// The case of that name; the error names the known cases.
@@ -142,12 +189,6 @@ pub fn find(name: &str) -> Result<AnyCase> {
         return Ok(*c);
     }
     let known: Vec<_> = CASES.iter().map(|c| c.info().name).collect();
-    if PLANNED.contains(&name) {
-        bail!(
-            "case '{name}' is not implemented yet (implemented: {})",
-            known.join(", ")
-        );
-    }
     bail!("unknown case '{name}' (known: {})", known.join(", "))
 }
 
@@ -175,18 +216,31 @@ impl OpenTank {
     /// Wall particles on the fluid's cell-centred lattice of spacing `dx`, in
     /// [`wall_layers`] layers.
     pub fn new(width: f64, height: f64, dx: f64, rho0: f64) -> Self {
-        let layers = wall_layers(dx);
         let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(width, height));
-        let pts = wall_layers_box(lo, hi, dx, layers, [[true, true], [true, false]]);
-        let walls =
-            sph_core::scene::fluid_from_positions(&pts, dx, rho0, |_| Vector::zeros(), |_| 0.0);
-        let ext = layers as f64 * dx;
+        let sides = [[true, true], [true, false]];
+        let walls = box_walls(lo, hi, dx, rho0, sides, |_| Vector::zeros());
+        let ext = wall_layers(dx) as f64 * dx;
         Self {
             walls,
             domain_min: Vector::<2>::new(-ext, -ext),
             domain_max: Vector::<2>::new(width + ext, height),
         }
     }
+}
+
+/// Wall particles around the box `[lo, hi]` on the sides that `sides` names, on the fluid's
+/// cell-centred lattice of spacing `dx`, in [`wall_layers`] layers, at rest density `rho0`
+/// with the prescribed wall velocity `velocity(x)` (a moving lid or plate).
+pub fn box_walls<const D: usize>(
+    lo: Vector<D>,
+    hi: Vector<D>,
+    dx: f64,
+    rho0: f64,
+    sides: WallSides<D>,
+    velocity: impl Fn(&Vector<D>) -> Vector<D>,
+) -> ParticleSet<D> {
+    let pts = wall_layers_box(lo, hi, dx, wall_layers(dx), sides);
+    sph_core::scene::fluid_from_positions(&pts, dx, rho0, velocity, |_| 0.0)
 }
 
 /// Level of the free surface along the line `base + s e_axis`, `s` in `(0, top]`: where the
@@ -225,6 +279,31 @@ pub fn surface_level<const D: usize>(
     }
 }
 
+/// Probes `n + 1` equally spaced points from `a` to `b`: rows `(s, probe)` with `s` the
+/// fraction of the way, `None` where no fluid is within reach.
+pub fn sample_line<const D: usize>(
+    solver: &dyn Solver<D>,
+    a: Vector<D>,
+    b: Vector<D>,
+    n: usize,
+) -> Vec<(f64, Option<Probe<D>>)> {
+    (0..=n)
+        .map(|k| {
+            let s = k as f64 / n as f64;
+            (s, solver.probe(&(a + (b - a) * s)))
+        })
+        .collect()
+}
+
+/// Relative change of `now` against `start` (`|now - start| / |start|`, NaN when `start` is 0).
+pub fn drift(start: f64, now: f64) -> f64 {
+    if start == 0.0 {
+        f64::NAN
+    } else {
+        (now - start).abs() / start.abs()
+    }
+}
+
 /// A number as a JSON value (`null` if not finite).
 pub fn json(v: f64) -> serde_json::Value {
     serde_json::Number::from_f64(v).map_or(serde_json::Value::Null, serde_json::Value::Number)
@@ -252,13 +331,14 @@ mod tests {
         assert!(find("taylor-green").is_ok());
         let e = find("taylor").unwrap_err().to_string();
         assert!(
-            e.contains("known: taylor-green, hydrostatic, dam-break, elliptic-drop"),
+            e.contains("known: taylor-green, lid-cavity, hydrostatic, dam-break, dam-break-impact"),
             "{e}"
         );
-        assert!(find("lid-cavity")
-            .unwrap_err()
-            .to_string()
-            .contains("not implemented yet"));
+        assert_eq!(CASES.len(), 11);
+        assert_eq!(find("shock-tube").unwrap().dim(), 1);
+        for c in CORE {
+            assert!(find(c).is_ok(), "{c}");
+        }
     }
 
     #[test]

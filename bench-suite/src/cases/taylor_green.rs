@@ -58,6 +58,7 @@ static INFO: CaseInfo = CaseInfo {
     resolution: "particles per side",
     default_resolution: 50,
     params: PARAMS,
+    metrics: &["velocity_l1", "velocity_l2", "decay_error", "pressure_l1"],
 };
 
 /// The taylor-green case.

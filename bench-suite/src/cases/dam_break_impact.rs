@@ -1,0 +1,204 @@
+//! dam-break-impact: a column H high and 2H long collapses in a tank 5.366 H long and hits
+//! the right wall (Colagrossi & Landrini 2003); the wall pressure at y = 0.2 H is compared
+//! with Buchner's (2002) measurements, time scaled as `t sqrt(g / H)` (the data file's note).
+
+use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, OpenTank, Outcome, Setup};
+use crate::metrics::{first_rise, moving_average, rms_against};
+use crate::params::{ParamSpec, Params};
+use crate::reference::{Table, BUCHNER};
+use anyhow::Result;
+use sph_core::boundary::WallSlip;
+use sph_core::geometry::lattice_box;
+use sph_core::scene::fluid_from_positions;
+use sph_core::{Physics, Scene, Solver, Vector};
+
+/// Density of water.
+pub const RHO0: f64 = 1000.0;
+/// Gravity.
+pub const G: f64 = 9.81;
+/// Column height H (m).
+pub const H: f64 = 0.6;
+/// Tank length over H.
+pub const TANK_LENGTH: f64 = 5.366;
+/// Tank height over H.
+pub const TANK_HEIGHT: f64 = 3.0;
+/// Probe height over H, on the right wall.
+pub const PROBE_Y: f64 = 0.2;
+/// End time in `t sqrt(g / H)`.
+pub const T_END: f64 = 7.5;
+/// Reference arrival of the front at the probe, in `t sqrt(g / H)`.
+pub const IMPACT_TIME: f64 = 2.45;
+/// The front has arrived when `p / (rho0 g H)` first reaches this.
+pub const IMPACT_LEVEL: f64 = 0.1;
+/// Width of the moving average before `probe_rms`, in `t sqrt(g / H)`.
+pub const AVERAGE_WIDTH: f64 = 0.02;
+/// Probe samples over the run (ten per averaging window).
+pub const SAMPLES: usize = 4000;
+
+const PARAMS: &[ParamSpec] = &[];
+
+static INFO: CaseInfo = CaseInfo {
+    name: "dam-break-impact",
+    summary: "dam break on a wall, probe pressure against Buchner (2002)",
+    resolution: "particles across the column height H",
+    default_resolution: 40,
+    params: PARAMS,
+    metrics: &["impact_time_error", "probe_rms"],
+};
+
+/// The dam-break-impact case.
+pub struct DamBreakImpact;
+
+/// Buchner's points `(t sqrt(g/H), p / (rho0 g H))`, as digitised (not monotone in t).
+pub fn buchner() -> Vec<(f64, f64)> {
+    let t = Table::parse(BUCHNER).expect("data/buchner2002_*.csv parses");
+    t.rows.iter().map(|r| (r[0], r[1])).collect()
+}
+
+/// The metrics of a probe series `(t_star, p_star)`: `impact_time_error` (when the front
+/// arrives) and `probe_rms` (after the moving average, against Buchner).
+pub fn probe_metrics(t: &[f64], p: &[f64]) -> (Option<f64>, f64) {
+    let impact = first_rise(t, p, IMPACT_LEVEL).map(|ti| (ti - IMPACT_TIME).abs() / IMPACT_TIME);
+    let smooth = moving_average(t, p, AVERAGE_WIDTH);
+    (impact, rms_against(t, &smooth, buchner()).0)
+}
+
+impl Case<2> for DamBreakImpact {
+    fn info(&self) -> &'static CaseInfo {
+        &INFO
+    }
+
+    fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<2>> {
+        anyhow::ensure!(
+            resolution >= 4,
+            "dam-break-impact needs a resolution of at least 4, got {resolution}"
+        );
+        let dx = H / resolution as f64;
+        let length = (TANK_LENGTH * H / dx).round() * dx;
+        let height = (TANK_HEIGHT * H / dx).round() * dx;
+        let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(2.0 * H, H), dx);
+        let fluid = fluid_from_positions(
+            &pts,
+            dx,
+            RHO0,
+            |_| Vector::zeros(),
+            |x| RHO0 * G * (H - x[1]),
+        );
+        let tank = OpenTank::new(length, height, dx, RHO0);
+        let u_ref = (2.0 * G * H).sqrt();
+        let c0 = 10.0 * u_ref;
+        let scene = Scene {
+            name: INFO.name.into(),
+            domain_min: tank.domain_min,
+            domain_max: tank.domain_max,
+            dx,
+            rho0: RHO0,
+            c0,
+            background_pressure: 0.0,
+            u_ref,
+            physics: Physics {
+                gravity: Some(Vector::<2>::new(0.0, -G)),
+                walls: true,
+                wall_slip: WallSlip::FreeSlip,
+                free_surface: true,
+                ..Default::default()
+            },
+            fluid,
+            walls: tank.walls,
+            t_end: T_END * (H / G).sqrt(),
+        };
+        let derived = json_values([
+            ("c0", c0),
+            ("g", G),
+            ("rho0", RHO0),
+            ("dx", dx),
+            ("tank_length", length),
+            ("u_ref", u_ref),
+        ]);
+        Ok(Setup {
+            scene,
+            derived,
+            observer: Box::new(ProbeObserver {
+                at: Vector::<2>::new(length, PROBE_Y * H),
+                rows: Vec::new(),
+            }),
+        })
+    }
+}
+
+/// Records `probe_pressure.csv`.
+struct ProbeObserver {
+    at: Vector<2>,
+    rows: Vec<Vec<f64>>,
+}
+
+impl Observer<2> for ProbeObserver {
+    fn record(&mut self, solver: &dyn Solver<2>) {
+        let p = solver.probe(&self.at).map_or(0.0, |q| q.p);
+        self.rows
+            .push(vec![solver.time() * (G / H).sqrt(), p / (RHO0 * G * H)]);
+    }
+
+    fn samples(&self) -> usize {
+        SAMPLES
+    }
+
+    fn finish(&mut self, solver: Option<&dyn Solver<2>>) -> Outcome {
+        let mut metrics = Default::default();
+        if solver.is_some() {
+            let t: Vec<f64> = self.rows.iter().map(|r| r[0]).collect();
+            let p: Vec<f64> = self.rows.iter().map(|r| r[1]).collect();
+            let (impact, rms) = probe_metrics(&t, &p);
+            metrics = metric_map([("probe_rms", rms)]);
+            if let Some(e) = impact {
+                metrics.insert("impact_time_error".into(), e);
+            }
+        }
+        let curves = vec![Curve {
+            file: "probe_pressure.csv",
+            header: &["t_star", "p_star"],
+            rows: std::mem::take(&mut self.rows),
+        }];
+        Outcome { metrics, curves }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn buchner_loads_and_the_metrics_read_a_known_signal() {
+        let b = buchner();
+        assert!(b.len() > 80);
+        // Dry until the impact near 2.5, then a plateau near 0.55.
+        assert!(b.iter().filter(|r| r.0 < 2.4).all(|r| r.1.abs() < 0.2));
+        let plateau: Vec<f64> = b
+            .iter()
+            .filter(|r| (3.5..5.0).contains(&r.0))
+            .map(|r| r.1)
+            .collect();
+        let mean = plateau.iter().sum::<f64>() / plateau.len() as f64;
+        assert!((mean - 0.55).abs() < 0.03, "{mean}");
+        // A step to 0.55 at t* = 2.45: impact error 0, an RMS of the scatter around it.
+        let t: Vec<f64> = (0..=7500).map(|k| k as f64 * 1e-3).collect();
+        let p: Vec<f64> = t
+            .iter()
+            .map(|&x| if x >= IMPACT_TIME { 0.55 } else { 0.0 })
+            .collect();
+        let (impact, rms) = probe_metrics(&t, &p);
+        assert!(impact.unwrap() < 1e-3);
+        assert!(rms > 0.0 && rms < 0.2, "{rms}");
+        // A signal that never rises: no impact.
+        assert!(probe_metrics(&t, &vec![0.0; t.len()]).0.is_none());
+    }
+
+    #[test]
+    fn scene_is_valid() {
+        let p = Params::new("dam-break-impact", PARAMS, &[]).unwrap();
+        let s = DamBreakImpact.setup(&p, 8).unwrap();
+        s.scene.validate().unwrap();
+        assert_eq!(s.scene.fluid.len(), 8 * 16);
+        assert!((s.scene.t_end * (G / H).sqrt() - T_END).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,768 @@
+//! The report of a study: for each case a work-precision chart, a convergence chart with the
+//! fitted orders, the case's curves against their references, particle snapshots at `t_end`,
+//! and `REPORT.md` and a self-contained `index.html` that show them with a table per case.
+
+use crate::cases::{self, dam_break, dam_break_impact, lid_cavity, AnyCase};
+use crate::metrics::linear_fit;
+use crate::plot::{scatter, Chart, Series, Style};
+use crate::recommend::{self, Candidate};
+use crate::reference::Table;
+use crate::study::{options_text, ResultRow, RunRecord, Study};
+use crate::variants::{cannot_run, VARIANTS};
+use anyhow::{Context, Result};
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Reference points for a run's curve (from its summary, e.g. Ghia's table at its `re`).
+type ReferenceFn = fn(&crate::run::RunSummary) -> Option<Vec<(f64, f64)>>;
+
+/// One curve chart of a case.
+struct CurveSpec {
+    /// The CSV a run writes.
+    file: &'static str,
+    /// Column of x and of y.
+    x: &'static str,
+    y: &'static str,
+    /// Column of the exact value (drawn from the finest run), if any.
+    exact: Option<&'static str>,
+    /// Reference points, if any.
+    reference: Option<(&'static str, ReferenceFn)>,
+    /// Axis labels with units.
+    x_label: &'static str,
+    y_label: &'static str,
+    /// Title.
+    title: &'static str,
+    /// Log y axis.
+    log_y: bool,
+    /// Only the rows whose first column equals its largest value (the last profile time).
+    last_time_only: bool,
+}
+
+const fn spec(
+    file: &'static str,
+    x: &'static str,
+    y: &'static str,
+    title: &'static str,
+    x_label: &'static str,
+    y_label: &'static str,
+) -> CurveSpec {
+    CurveSpec {
+        file,
+        x,
+        y,
+        exact: None,
+        reference: None,
+        x_label,
+        y_label,
+        title,
+        log_y: false,
+        last_time_only: false,
+    }
+}
+
+fn ghia_u(s: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+    lid_cavity::ghia(s.params.get("re")?.as_f64()?).map(|g| g.0)
+}
+fn ghia_v(s: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+    lid_cavity::ghia(s.params.get("re")?.as_f64()?).map(|g| g.1)
+}
+fn martin_moyce(_: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+    Some(dam_break::martin_moyce())
+}
+fn buchner(_: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+    let mut b = dam_break_impact::buchner();
+    b.sort_by(|a, c| a.0.total_cmp(&c.0));
+    Some(b)
+}
+
+/// The curve charts of a case (CASES.md curves against their references).
+fn curve_specs(case: &str) -> Vec<CurveSpec> {
+    match case {
+        "taylor-green" => vec![CurveSpec {
+            exact: Some("exact"),
+            log_y: true,
+            ..spec(
+                "decay.csv",
+                "t",
+                "max_speed",
+                "largest speed: decay",
+                "t (s)",
+                "max |u| (m/s)",
+            )
+        }],
+        "lid-cavity" => vec![
+            CurveSpec {
+                reference: Some(("Ghia et al. 1982", ghia_u)),
+                ..spec(
+                    "centreline_u.csv",
+                    "y",
+                    "u",
+                    "u on the vertical centreline x = 0.5",
+                    "y / L (-)",
+                    "u / U (-)",
+                )
+            },
+            CurveSpec {
+                reference: Some(("Ghia et al. 1982", ghia_v)),
+                ..spec(
+                    "centreline_v.csv",
+                    "x",
+                    "v",
+                    "v on the horizontal centreline y = 0.5",
+                    "x / L (-)",
+                    "v / U (-)",
+                )
+            },
+            spec(
+                "kinetic_energy.csv",
+                "t",
+                "E",
+                "kinetic energy",
+                "t (s)",
+                "E (J/m, rho0 = 1)",
+            ),
+        ],
+        "hydrostatic" => vec![
+            CurveSpec {
+                exact: Some("exact"),
+                ..spec(
+                    "pressure_profile.csv",
+                    "y",
+                    "p",
+                    "pressure on x = 1 at t_end",
+                    "y (m)",
+                    "p (Pa)",
+                )
+            },
+            spec(
+                "max_velocity.csv",
+                "t",
+                "v",
+                "largest spurious speed",
+                "t (s)",
+                "max |u| (m/s)",
+            ),
+        ],
+        "dam-break" => vec![
+            CurveSpec {
+                reference: Some(("Martin & Moyce 1952", martin_moyce)),
+                ..spec(
+                    "front.csv",
+                    "T",
+                    "Z",
+                    "surge front",
+                    "T = t sqrt(2g/a) (-)",
+                    "Z = x_front / a (-)",
+                )
+            },
+            spec(
+                "height.csv",
+                "tau",
+                "H",
+                "water height on the left wall",
+                "tau = t sqrt(g/a) (-)",
+                "H = h / 2a (-)",
+            ),
+        ],
+        "dam-break-impact" => vec![CurveSpec {
+            reference: Some(("Buchner 2002", buchner)),
+            ..spec(
+                "probe_pressure.csv",
+                "t_star",
+                "p_star",
+                "pressure on the right wall, y = 0.2 H",
+                "t sqrt(g/H) (-)",
+                "p / (rho0 g H) (-)",
+            )
+        }],
+        "elliptic-drop" => vec![CurveSpec {
+            exact: Some("exact"),
+            ..spec(
+                "semi_axis.csv",
+                "t",
+                "b",
+                "semi-axis b against the exact ODE",
+                "t (s)",
+                "b (m)",
+            )
+        }],
+        "standing-wave" => vec![
+            spec(
+                "energy.csv",
+                "t",
+                "kinetic",
+                "kinetic energy",
+                "t (s)",
+                "E_kin (J/m)",
+            ),
+            spec(
+                "energy.csv",
+                "t",
+                "potential",
+                "potential energy (from rest)",
+                "t (s)",
+                "E_pot (J/m)",
+            ),
+        ],
+        "poiseuille" | "couette" => vec![CurveSpec {
+            exact: Some("exact"),
+            last_time_only: true,
+            ..spec(
+                "profiles.csv",
+                "y",
+                "u",
+                "velocity profile at t_end",
+                "y (m)",
+                "u (m/s)",
+            )
+        }],
+        "rotating-square" => vec![spec(
+            "centre_pressure.csv",
+            "t",
+            "p",
+            "pressure at the centre",
+            "t (s)",
+            "p (Pa)",
+        )],
+        "shock-tube" => vec![CurveSpec {
+            exact: Some("exact_p"),
+            ..spec(
+                "profile.csv",
+                "x",
+                "p",
+                "pressure profile at t_end",
+                "x (m)",
+                "p (Pa)",
+            )
+        }],
+        _ => Vec::new(),
+    }
+}
+
+/// A file-name-safe form of a label.
+pub fn slug(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// Columns `x` and `y` of a curve file.
+fn read_curve(path: &Path, x: &str, y: &str, last_time_only: bool) -> Option<Vec<(f64, f64)>> {
+    let t = Table::parse(&std::fs::read_to_string(path).ok()?).ok()?;
+    let col = |n: &str| t.headers.iter().position(|h| h == n);
+    let (ix, iy) = (col(x)?, col(y)?);
+    let last = t
+        .rows
+        .iter()
+        .map(|r| r[0])
+        .fold(f64::NEG_INFINITY, f64::max);
+    Some(
+        t.rows
+            .iter()
+            .filter(|r| !last_time_only || r[0] == last)
+            .map(|r| (r[ix], r[iy]))
+            .collect(),
+    )
+}
+
+/// The records of one case label, in study order.
+struct CaseGroup<'a> {
+    label: String,
+    case: Option<AnyCase>,
+    runs: Vec<&'a RunRecord>,
+}
+
+fn groups(records: &[RunRecord]) -> Vec<CaseGroup<'_>> {
+    let mut out: Vec<CaseGroup> = Vec::new();
+    for r in records {
+        match out.iter_mut().find(|g| g.label == r.case) {
+            Some(g) => g.runs.push(r),
+            None => out.push(CaseGroup {
+                label: r.case.clone(),
+                case: cases::find(&r.summary.case).ok(),
+                runs: vec![r],
+            }),
+        }
+    }
+    out
+}
+
+/// The metric a case's charts and recommendation use: its first CASES.md metric that a run has.
+fn primary_metric(g: &CaseGroup) -> Option<String> {
+    let declared = g.case.map(|c| c.info().metrics).unwrap_or(&[]);
+    declared
+        .iter()
+        .find(|m| {
+            g.runs
+                .iter()
+                .any(|r| r.summary.errors.get(**m).is_some_and(|v| v.is_finite()))
+        })
+        .map(|m| m.to_string())
+}
+
+/// Stable runs of a variant with a finite value of `metric`, by resolution: `(N, wall_s, |error|)`.
+fn points(g: &CaseGroup, variant: &str, metric: &str) -> Vec<(usize, f64, f64)> {
+    let mut p: Vec<(usize, f64, f64)> = g
+        .runs
+        .iter()
+        .filter(|r| r.variant == variant && r.summary.stable)
+        .filter_map(|r| {
+            let v = *r.summary.errors.get(metric)?;
+            v.is_finite()
+                .then_some((r.summary.resolution, r.summary.wall_s, v.abs()))
+        })
+        .collect();
+    p.sort_by_key(|q| q.0);
+    p
+}
+
+/// The convergence order: minus the slope of `log error` against `log N`.
+pub fn order(points: &[(usize, f64, f64)]) -> Option<f64> {
+    let ok: Vec<&(usize, f64, f64)> = points.iter().filter(|p| p.2 > 0.0).collect();
+    let x: Vec<f64> = ok.iter().map(|p| (p.0 as f64).ln()).collect();
+    let y: Vec<f64> = ok.iter().map(|p| p.2.ln()).collect();
+    linear_fit(&x, &y).map(|(s, _)| -s)
+}
+
+fn variants_of(g: &CaseGroup) -> Vec<String> {
+    let mut v: Vec<String> = Vec::new();
+    for r in &g.runs {
+        if !v.contains(&r.variant) {
+            v.push(r.variant.clone());
+        }
+    }
+    v
+}
+
+/// Draws a case's charts into `dir`; returns the PNG names written, with captions.
+fn case_charts(g: &CaseGroup, dir: &Path) -> Result<Vec<(String, String)>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut pngs = Vec::new();
+    let variants = variants_of(g);
+    {
+        let m = primary_metric(g).unwrap_or_else(|| "no metric".into());
+        let mut wp = Vec::new();
+        let mut conv = Vec::new();
+        for v in &variants {
+            let p = points(g, v, &m);
+            let mut s = Series::new(
+                v.clone(),
+                p.iter().map(|q| (q.1, q.2)).collect(),
+                Style::LinePoints,
+            );
+            s.point_labels = p.iter().map(|q| format!("N={}", q.0)).collect();
+            wp.push(s);
+            let label = match order(&p) {
+                Some(o) => format!("{v} (order {o:.2})"),
+                None => format!("{v} (one resolution: no order)"),
+            };
+            conv.push(Series::new(
+                label,
+                p.iter().map(|q| (q.0 as f64, q.2)).collect(),
+                Style::LinePoints,
+            ));
+        }
+        Chart {
+            title: format!("{}: work-precision", g.label),
+            x_label: "solver wall time (s)".into(),
+            y_label: format!("{m} (-)"),
+            log_x: true,
+            log_y: true,
+            series: wp,
+        }
+        .draw(&dir.join("work_precision.png"))?;
+        pngs.push((
+            "work_precision.png".into(),
+            format!("{m} against wall time, points labelled by resolution"),
+        ));
+        Chart {
+            title: format!("{}: convergence", g.label),
+            x_label: g.case.map_or("resolution".into(), |c| {
+                format!("resolution N ({})", c.info().resolution)
+            }),
+            y_label: format!("{m} (-)"),
+            log_x: true,
+            log_y: true,
+            series: conv,
+        }
+        .draw(&dir.join("convergence.png"))?;
+        pngs.push((
+            "convergence.png".into(),
+            format!("{m} against resolution, fitted order in the legend"),
+        ));
+    }
+    let name = g.case.map_or("", |c| c.info().name);
+    for (k, c) in curve_specs(name).iter().enumerate() {
+        let mut series = Vec::new();
+        let mut finest: Option<(usize, &RunRecord)> = None;
+        for r in g.runs.iter().filter(|r| r.summary.failure.is_none()) {
+            if let Some(pts) = read_curve(&r.dir.join(c.file), c.x, c.y, c.last_time_only) {
+                let style = if c.last_time_only || name == "shock-tube" {
+                    Style::LinePoints
+                } else {
+                    Style::Line
+                };
+                series.push(Series::new(
+                    format!("{} N={}", r.variant, r.summary.resolution),
+                    pts,
+                    style,
+                ));
+                if finest.is_none_or(|f| r.summary.resolution > f.0) {
+                    finest = Some((r.summary.resolution, r));
+                }
+            }
+        }
+        if let Some((_, r)) = finest {
+            if let Some(col) = c.exact {
+                if let Some(pts) = read_curve(&r.dir.join(c.file), c.x, col, c.last_time_only) {
+                    series.push(Series::new("exact", pts, Style::Exact));
+                }
+            }
+            if let Some((label, f)) = c.reference {
+                if let Some(pts) = f(&r.summary) {
+                    series.push(Series::new(label, pts, Style::Points));
+                }
+            }
+        }
+        let file = format!("curve_{k}_{}.png", c.file.trim_end_matches(".csv"));
+        Chart {
+            title: format!("{}: {}", g.label, c.title),
+            x_label: c.x_label.into(),
+            y_label: c.y_label.into(),
+            log_x: false,
+            log_y: c.log_y,
+            series,
+        }
+        .draw(&dir.join(&file))?;
+        pngs.push((file, format!("{} ({})", c.title, c.file)));
+    }
+    for v in &variants {
+        let finest = g
+            .runs
+            .iter()
+            .filter(|r| {
+                &r.variant == v && r.summary.failure.is_none() && r.dir.join("final.csv").exists()
+            })
+            .max_by_key(|r| r.summary.resolution);
+        if let Some(r) = finest {
+            let file = format!("snapshot_{}.png", slug(v));
+            snapshot(r, &dir.join(&file))?;
+            pngs.push((
+                file,
+                format!(
+                    "{v} at N={}, t_end: particles by pressure and by speed",
+                    r.summary.resolution
+                ),
+            ));
+        }
+    }
+    Ok(pngs)
+}
+
+/// Particle snapshot of a run's `final.csv`, coloured by pressure and by speed (1D: pressure
+/// against x, coloured by speed).
+fn snapshot(r: &RunRecord, path: &Path) -> Result<()> {
+    let p = r.dir.join("final.csv");
+    let t = Table::parse(
+        &std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?,
+    )?;
+    let col = |n: &str| t.headers.iter().position(|h| h == n);
+    let (kind, x, y, vx, vy, pr) = (
+        col("kind"),
+        col("x"),
+        col("y"),
+        col("vx"),
+        col("vy"),
+        col("p"),
+    );
+    let (Some(kind), Some(x), Some(vx), Some(pr)) = (kind, x, vx, pr) else {
+        anyhow::bail!("{}: missing columns", p.display());
+    };
+    let fluid: Vec<&Vec<f64>> = t.rows.iter().filter(|row| row[kind] == 0.0).collect();
+    let speed: Vec<f64> = fluid
+        .iter()
+        .map(|row| (row[vx].powi(2) + y.zip(vy).map_or(0.0, |(_, vy)| row[vy].powi(2))).sqrt())
+        .collect();
+    let title = format!(
+        "{} / {} N={}, t = {:.4e} s",
+        r.case, r.variant, r.summary.resolution, r.summary.t_end
+    );
+    match y {
+        Some(y) => {
+            let xy: Vec<(f64, f64)> = fluid.iter().map(|row| (row[x], row[y])).collect();
+            let walls: Vec<(f64, f64)> = t
+                .rows
+                .iter()
+                .filter(|row| row[kind] != 0.0)
+                .map(|row| (row[x], row[y]))
+                .collect();
+            let pressure: Vec<f64> = fluid.iter().map(|row| row[pr]).collect();
+            scatter(
+                path,
+                &title,
+                &xy,
+                &walls,
+                &[("pressure p (Pa)", pressure), ("speed |u| (m/s)", speed)],
+                ("x (m)", "y (m)"),
+            )
+        }
+        None => {
+            let xy: Vec<(f64, f64)> = fluid.iter().map(|row| (row[x], row[pr])).collect();
+            scatter(
+                path,
+                &title,
+                &xy,
+                &[],
+                &[("speed |u| (m/s)", speed)],
+                ("x (m)", "pressure p (Pa)"),
+            )
+        }
+    }
+}
+
+/// The results rows of a case group, for the recommendation.
+fn rows_of(g: &CaseGroup) -> Vec<ResultRow> {
+    g.runs
+        .iter()
+        .flat_map(|r| {
+            let s = &r.summary;
+            s.errors.iter().map(move |(m, v)| ResultRow {
+                case: r.case.clone(),
+                variant: r.variant.clone(),
+                options: options_text(s),
+                resolution: s.resolution,
+                particles: s.particles,
+                steps: s.steps,
+                wall_s: s.wall_s,
+                updates_per_s: s.updates_per_s,
+                stable: s.stable,
+                metric: m.clone(),
+                value: format!("{v:e}"),
+            })
+        })
+        .collect()
+}
+
+/// The report's choice for a case: the fastest run that reaches twice the smallest error of
+/// the case (as `bench-suite recommend --target-error`), with its runner-up; the target used.
+pub fn report_choice(
+    rows: &[ResultRow],
+    case: &str,
+    metric: &str,
+) -> Option<(f64, recommend::Choice)> {
+    let (_, list) = recommend::candidates(rows, case, Some(metric)).ok()?;
+    let least = list.iter().map(|c| c.error).fold(f64::INFINITY, f64::min);
+    let target = 2.0 * least;
+    recommend::choose(&list, target).map(|c| (target, c))
+}
+
+fn same(c: &Candidate, r: &RunRecord) -> bool {
+    c.variant == r.variant && c.resolution == r.summary.resolution
+}
+
+fn fmt_value(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.3e}")
+    } else {
+        "n/a".into()
+    }
+}
+
+/// One case's table as rows of cells (header first); the best run is marked.
+fn table(g: &CaseGroup, best: Option<&Candidate>) -> Vec<Vec<String>> {
+    let mut metrics: BTreeSet<String> = BTreeSet::new();
+    for r in &g.runs {
+        metrics.extend(r.summary.errors.keys().cloned());
+    }
+    let mut head: Vec<String> = [
+        "variant",
+        "resolution",
+        "particles",
+        "steps",
+        "wall time (s)",
+        "updates/s",
+    ]
+    .map(String::from)
+    .to_vec();
+    head.extend(metrics.iter().cloned());
+    head.push("status".into());
+    let mut rows = vec![head];
+    for r in &g.runs {
+        let s = &r.summary;
+        let mark = if best.is_some_and(|b| same(b, r)) {
+            " **(best)**"
+        } else {
+            ""
+        };
+        let mut row = vec![
+            format!("{}{mark}", r.variant),
+            s.resolution.to_string(),
+            s.particles.to_string(),
+            s.steps.to_string(),
+            format!("{:.2}", s.wall_s),
+            format!("{:.2e}", s.updates_per_s),
+        ];
+        row.extend(
+            metrics
+                .iter()
+                .map(|m| s.errors.get(m).map_or("".into(), |v| fmt_value(*v))),
+        );
+        row.push(match &s.failure {
+            None if s.params.get("stopped_early").and_then(|v| v.as_bool()) == Some(true) => {
+                "steady (stopped early)".into()
+            }
+            None => "ok".into(),
+            Some(f) => format!(
+                "FAILED: {}",
+                f.lines().next().unwrap_or("").replace('|', "/")
+            ),
+        });
+        rows.push(row);
+    }
+    rows
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Writes the charts, `REPORT.md` and `index.html` of a study into `out`.
+pub fn write(study: &Study, records: &[RunRecord], out: &Path) -> Result<()> {
+    let total: f64 = records.iter().map(|r| r.summary.wall_s).sum();
+    let mut md = format!(
+        "# Study `{}`\n\n{}\n\n{} runs, {:.1} s of solver time in all. Best = the fastest run that reaches twice the case's smallest error in its first metric (`bench-suite recommend --target-error`).\n\n",
+        study.name,
+        study.description,
+        records.len(),
+        total
+    );
+    let mut html = format!(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>sphbench study {0}</title>\n<style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}table{{border-collapse:collapse;font-size:13px}}td,th{{border:1px solid #bbb;padding:3px 6px}}img{{max-width:100%}}figure{{display:inline-block;width:48%;margin:0.5%}}</style></head><body>\n<h1>Study {0}</h1><p>{1}</p><p>{2} runs, {3:.1} s of solver time in all. <b>best</b> = the fastest run that reaches twice the case's smallest error in its first metric.</p>\n",
+        html_escape(&study.name),
+        html_escape(&study.description),
+        records.len(),
+        total
+    );
+    let absent: Vec<String> = VARIANTS
+        .iter()
+        .filter(|v| !records.iter().any(|r| r.summary.variant == v.name))
+        .map(|v| {
+            format!(
+                "{} ({})",
+                v.name,
+                if v.implemented {
+                    "not in this study"
+                } else {
+                    "not implemented yet"
+                }
+            )
+        })
+        .collect();
+    if !absent.is_empty() {
+        let _ = writeln!(md, "Variants not run: {}.\n", absent.join(", "));
+        let _ = writeln!(
+            html,
+            "<p>Variants not run: {}.</p>",
+            html_escape(&absent.join(", "))
+        );
+    }
+    for g in groups(records) {
+        let dir_name = format!("plots/{}", slug(&g.label));
+        let pngs = case_charts(&g, &out.join(&dir_name))?;
+        let metric = primary_metric(&g);
+        let rows = rows_of(&g);
+        let choice = metric
+            .as_deref()
+            .and_then(|m| report_choice(&rows, &g.label, m));
+        let _ = writeln!(md, "## {}\n", g.label);
+        let _ = writeln!(html, "<h2>{}</h2>", html_escape(&g.label));
+        let line = match (&choice, &metric) {
+            (Some((target, c)), Some(m)) => {
+                let runner = match (&c.runner_up, c.ratio) {
+                    (Some(r), Some(q)) => format!(
+                        "; runner-up {} N={} ({q:.2}x the time)",
+                        r.variant, r.resolution
+                    ),
+                    _ => "; no runner-up reaches it".into(),
+                };
+                format!(
+                    "Recommendation for {m} <= {target:.3e}: {} at N={} ({:.2} s){runner}.",
+                    c.best.variant, c.best.resolution, c.best.wall_s
+                )
+            }
+            _ => "No stable run with a metric: no recommendation.".into(),
+        };
+        let _ = writeln!(md, "{line}\n");
+        let _ = writeln!(html, "<p>{}</p>", html_escape(&line));
+        if let Some(c) = g.case {
+            let cannot: Vec<String> = VARIANTS
+                .iter()
+                .filter_map(|v| cannot_run(&c, v.name).map(|w| format!("{}: {w}", v.name)))
+                .collect();
+            if !cannot.is_empty() {
+                let _ = writeln!(md, "Cannot run this case: {}.\n", cannot.join("; "));
+                let _ = writeln!(
+                    html,
+                    "<p>Cannot run this case: {}.</p>",
+                    html_escape(&cannot.join("; "))
+                );
+            }
+        }
+        let t = table(&g, choice.as_ref().map(|c| &c.1.best));
+        for (k, row) in t.iter().enumerate() {
+            let _ = writeln!(md, "| {} |", row.join(" | "));
+            if k == 0 {
+                let _ = writeln!(md, "|{}|", vec!["---"; row.len()].join("|"));
+            }
+        }
+        md.push('\n');
+        html.push_str("<table>\n");
+        for (k, row) in t.iter().enumerate() {
+            let tag = if k == 0 { "th" } else { "td" };
+            let cells: String = row
+                .iter()
+                .map(|c| {
+                    format!(
+                        "<{tag}>{}</{tag}>",
+                        html_escape(c).replace("**(best)**", "<b>(best)</b>")
+                    )
+                })
+                .collect();
+            let _ = writeln!(html, "<tr>{cells}</tr>");
+        }
+        html.push_str("</table>\n");
+        for (png, caption) in &pngs {
+            let _ = writeln!(md, "![{caption}]({dir_name}/{png})\n");
+            let _ = writeln!(html, "<figure><a href=\"{dir_name}/{png}\"><img src=\"{dir_name}/{png}\" alt=\"{0}\"></a><figcaption>{0}</figcaption></figure>", html_escape(caption));
+        }
+    }
+    html.push_str("</body></html>\n");
+    std::fs::write(out.join("REPORT.md"), md).context("writing REPORT.md")?;
+    std::fs::write(out.join("index.html"), html).context("writing index.html")?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn order_of_a_second_order_series_and_slugs() {
+        let p = [(10, 1.0, 1e-2), (20, 2.0, 2.5e-3), (40, 4.0, 6.25e-4)];
+        assert!((order(&p).unwrap() - 2.0).abs() < 1e-12);
+        assert!(order(&p[..1]).is_none());
+        assert_eq!(slug("lid-cavity[re=1000]"), "lid-cavity_re_1000_");
+        for c in cases::CASES {
+            assert!(!curve_specs(c.info().name).is_empty(), "{}", c.info().name);
+        }
+    }
+}

@@ -1,0 +1,81 @@
+//! `bench-suite study smoke` end to end: the output folder holds results.csv (every planned
+//! run present), REPORT.md, index.html and the PNGs it links; a second call resumes.
+
+use bench_suite::study::{read_results, Study};
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::process::Command;
+
+fn run_smoke(out: &Path) {
+    let status = Command::new(env!("CARGO_BIN_EXE_bench-suite"))
+        .args(["study", "smoke", "--quiet", "--out"])
+        .arg(out)
+        .status()
+        .expect("bench-suite runs");
+    assert!(status.success(), "study smoke failed: {status}");
+}
+
+#[test]
+fn smoke_study_writes_results_report_and_plots_and_resumes() {
+    let out = std::env::temp_dir().join(format!("bench-suite-smoke-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    run_smoke(&out);
+    for f in ["results.csv", "REPORT.md", "index.html"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let study = Study::load("smoke").unwrap();
+    let plan = study.plan(&out);
+    let rows = read_results(&out.join("results.csv")).unwrap();
+    let seen: BTreeSet<(String, String, usize)> = rows
+        .iter()
+        .map(|r| (r.case.clone(), r.variant.clone(), r.resolution))
+        .collect();
+    for p in &plan {
+        let key = (
+            p.case.clone(),
+            p.variant.clone(),
+            p.request.resolution.unwrap(),
+        );
+        assert!(seen.contains(&key), "missing run {key:?}");
+    }
+    // Every wcsph run of the smoke study is stable; every isph run is a failure row with
+    // the reason.
+    for r in &rows {
+        if r.variant == "isph" {
+            assert!(!r.stable && r.metric == "failure" && r.value.contains("not implemented"));
+        } else {
+            assert!(r.stable, "{r:?}");
+        }
+    }
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
+    let mut pngs = 0;
+    for part in html.split("src=\"").skip(1) {
+        let link = part.split('"').next().unwrap();
+        assert!(link.ends_with(".png") && out.join(link).exists(), "{link}");
+        assert!(md.contains(link), "REPORT.md lacks {link}");
+        pngs += 1;
+    }
+    for c in &study.cases {
+        for chart in [
+            "work_precision.png",
+            "convergence.png",
+            "snapshot_wcsph.png",
+        ] {
+            let p = out.join("plots").join(c.label()).join(chart);
+            assert!(p.exists(), "{}", p.display());
+        }
+        assert!(md.contains(&format!("## {}", c.label())));
+    }
+    assert!(pngs >= 4 * study.cases.len(), "{pngs} images");
+    // Resumable: a second call reads the summaries back instead of running again.
+    let summary = plan[1].request.out.as_ref().unwrap().join("summary.json");
+    let before = std::fs::metadata(&summary).unwrap().modified().unwrap();
+    run_smoke(&out);
+    assert_eq!(
+        std::fs::metadata(&summary).unwrap().modified().unwrap(),
+        before
+    );
+    assert_eq!(read_results(&out.join("results.csv")).unwrap(), rows);
+    std::fs::remove_dir_all(&out).unwrap();
+}
