@@ -108,12 +108,11 @@ fn range(values: impl Iterator<Item = f64>, log: bool) -> Option<(f64, f64)> {
         return None;
     }
     Some(if log {
-        let (lo, hi) = if hi / lo < 1.5 {
-            (lo / 1.5, hi * 1.5)
-        } else {
-            (lo / 1.15, hi * 1.15)
-        };
-        (lo, hi)
+        // Whole decades, so that the axis has labelled ticks however narrow the data.
+        (
+            10f64.powf((lo / 1.05).log10().floor()),
+            10f64.powf((hi * 1.05).log10().ceil()),
+        )
     } else {
         let pad = if hi > lo {
             0.05 * (hi - lo)

@@ -32,6 +32,10 @@ pub const IMPACT_TIME: f64 = 2.45;
 pub const IMPACT_LEVEL: f64 = 0.1;
 /// Width of the moving average before `probe_rms`, in `t sqrt(g / H)`.
 pub const AVERAGE_WIDTH: f64 = 0.02;
+/// The walls rise this many tank heights: the run-up jet on the right wall rises past 3 H in
+/// WCSPH (at N = 50 a particle crossed the top of a 3 H wall at t sqrt(g/H) = 4) and would
+/// leave the domain; below 3 H the flow is the same.
+pub const HEADROOM: f64 = 3.0;
 /// Probe samples over the run (ten per averaging window).
 pub const SAMPLES: usize = 4000;
 
@@ -68,6 +72,16 @@ impl Case<2> for DamBreakImpact {
         &INFO
     }
 
+    /// wcsph: `max_density_deviation=0.5`. Splash particles thrown off the run-up jet lose
+    /// density: at N = 50 the 0.3 default stopped the run at t sqrt(g/H) = 6.5 (one particle at
+    /// rho = 696); with 0.5 it reaches t_end with impact_time_error 0.015, probe_rms 0.40.
+    fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
+        match variant {
+            "wcsph" => &[("max_density_deviation", "0.5")],
+            _ => &[],
+        }
+    }
+
     fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<2>> {
         anyhow::ensure!(
             resolution >= 4,
@@ -84,7 +98,7 @@ impl Case<2> for DamBreakImpact {
             |_| Vector::zeros(),
             |x| RHO0 * G * (H - x[1]),
         );
-        let tank = OpenTank::new(length, height, dx, RHO0);
+        let tank = OpenTank::new(length, HEADROOM * height, dx, RHO0);
         let u_ref = (2.0 * G * H).sqrt();
         let c0 = 10.0 * u_ref;
         let scene = Scene {

@@ -2,8 +2,8 @@
 //! with no-slip walls; the lid (the wall particles above y = 1) moves at U = 1. The steady
 //! centreline velocities are compared with Ghia's tables at re = 100 and 1000.
 //!
-//! wcsph default options: `shifting=on` keeps the lattice ordered in the shear layers where
-//! plain WCSPH clumps (measured figures in [`LidCavity::default_options`]).
+//! wcsph default options: `shifting=on` and `hdx=1.5` (measured figures in
+//! [`LidCavity::default_options`]).
 
 use super::{box_walls, json_values, sample_line, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::metrics::rms_against;
@@ -93,10 +93,13 @@ impl Case<2> for LidCavity {
         &INFO
     }
 
-    /// wcsph: `shifting=on`.
+    /// wcsph: `shifting=on`, `hdx=1.5`. Measured at re = 100, N = 50 (steady state reached
+    /// near t = 3): u_centreline_rms 0.0084 and v_centreline_rms 0.0066 with these; 0.057 /
+    /// 0.055 with shifting at hdx 1.3; 0.025 / 0.015 without shifting at hdx 1.3; hdx 1.5 with
+    /// shift_coeff 8, and a background pressure of 5, blow up.
     fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
         match variant {
-            "wcsph" => &[("shifting", "on")],
+            "wcsph" => &[("shifting", "on"), ("hdx", "1.5")],
             _ => &[],
         }
     }
@@ -164,21 +167,24 @@ struct CavityObserver {
 }
 
 /// Whether the kinetic energy curve `(t, E)` changed by less than [`STEADY_RATE`] per unit
-/// time over the last [`STEADY_WINDOW`] (and covers at least two windows).
+/// time over the last [`STEADY_WINDOW`]: its spread (largest less smallest value) there is
+/// below `STEADY_RATE * STEADY_WINDOW`, so that the top of an overshoot, where the energy
+/// at both ends of the window happens to agree, is not taken for a steady state. The curve
+/// must cover at least two windows.
 pub fn is_steady(energy: &[Vec<f64>]) -> bool {
-    let Some(last) = energy.last() else {
+    let Some(t) = energy.last().map(|r| r[0]) else {
         return false;
     };
-    let (t, e) = (last[0], last[1]);
     if t < 2.0 * STEADY_WINDOW {
         return false;
     }
-    let k = energy.partition_point(|r| r[0] <= t - STEADY_WINDOW);
-    let Some(before) = energy.get(k.saturating_sub(1)) else {
-        return false;
-    };
-    let dt = t - before[0];
-    dt > 0.0 && ((e - before[1]) / dt).abs() < STEADY_RATE
+    let k = energy.partition_point(|r| r[0] < t - STEADY_WINDOW);
+    let (lo, hi) = energy[k.saturating_sub(1)..]
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(r[1]), b.max(r[1]))
+        });
+    hi - lo < STEADY_RATE * STEADY_WINDOW
 }
 
 impl Observer<2> for CavityObserver {
@@ -269,6 +275,14 @@ mod tests {
             .collect();
         assert!(is_steady(&flat));
         assert!(!is_steady(&flat[..15]), "too early");
+        // The top of an overshoot: equal energies a window apart, but not steady.
+        let bump: Vec<Vec<f64>> = (0..=40)
+            .map(|k| {
+                let t = k as f64 * 0.1;
+                vec![t, 0.02 - 1e-3 * (t - 3.5).powi(2)]
+            })
+            .collect();
+        assert!(!is_steady(&bump));
         assert_eq!(default_t_end(100.0), 10.0);
         assert!((default_t_end(1000.0) - 30.0).abs() < 1e-12);
         assert_eq!(default_t_end(10.0), 10.0);

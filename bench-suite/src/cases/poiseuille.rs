@@ -48,6 +48,14 @@ impl Case<2> for Poiseuille {
         &INFO
     }
 
+    /// wcsph: [`channel::WCSPH_OPTIONS`].
+    fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
+        match variant {
+            "wcsph" => channel::WCSPH_OPTIONS,
+            _ => &[],
+        }
+    }
+
     fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<2>> {
         let spec = channel::ChannelSpec {
             name: INFO.name,

@@ -20,8 +20,9 @@ pub const OMEGA: f64 = 1.0;
 pub const C0: f64 = 10.0 * OMEGA;
 /// End time.
 pub const T_END: f64 = 8.0;
-/// Half-width of the domain the particles must stay in.
-pub const DOMAIN: f64 = 3.0;
+/// Half-width of the domain the particles must stay in: the corners fly out at about
+/// omega / sqrt 2 (at N = 40 a particle left a domain of half-width 3 at t = 6.2).
+pub const DOMAIN: f64 = 8.0;
 /// Odd indices `m, n` of the pressure series up to this.
 pub const SERIES_TERMS: usize = 199;
 /// Radius of the core watched for voids and pairs.
@@ -108,12 +109,7 @@ impl Case<2> for RotatingSquare {
             t_end: T_END,
         };
         let derived = json_values([("c0", C0), ("dx", dx), ("rho0", RHO0), ("omega", OMEGA)]);
-        let spec = GridSpec::new(
-            scene.domain_min,
-            scene.domain_max,
-            PAIR_DISTANCE * dx,
-            [false, false],
-        )?;
+        let spec = core_grid(dx)?;
         Ok(Setup {
             scene,
             derived,
@@ -121,12 +117,23 @@ impl Case<2> for RotatingSquare {
                 dx,
                 l0,
                 e0,
-                grid: CellList::new(spec),
+                grid: spec,
                 void_time: None,
                 rows: Vec::new(),
             }),
         })
     }
+}
+
+/// The cell list of the core, for the pair search.
+pub fn core_grid(dx: f64) -> Result<CellList<2>> {
+    let c = Vector::<2>::new(CORE_RADIUS, CORE_RADIUS);
+    Ok(CellList::new(GridSpec::new(
+        -c,
+        c,
+        PAIR_DISTANCE * dx,
+        [false, false],
+    )?))
 }
 
 /// Whether the core of `fluid` holds a particle pair closer than [`PAIR_DISTANCE`] dx, or a
@@ -137,11 +144,17 @@ pub fn core_defect(
     grid: &mut CellList<2>,
     shepard: impl Fn(&Vector<2>) -> f64,
 ) -> bool {
-    grid.build(&fluid.x);
+    let core: Vec<Vector<2>> = fluid
+        .x
+        .iter()
+        .filter(|x| x.norm() < CORE_RADIUS)
+        .copied()
+        .collect();
+    grid.build(&core);
     let r = PAIR_DISTANCE * dx;
-    let paired = fluid.x.iter().filter(|x| x.norm() < CORE_RADIUS).any(|x| {
+    let paired = core.iter().any(|x| {
         let mut n = 0;
-        grid.for_each_neighbour(x, &fluid.x, r, |_, _, d| n += usize::from(d > 0.0));
+        grid.for_each_neighbour(x, &core, r, |_, _, d| n += usize::from(d > 0.0));
         n > 0
     });
     let c = Vector::<2>::new(CORE_RADIUS, CORE_RADIUS);
@@ -230,14 +243,7 @@ mod tests {
         let (l, _) = invariants(f);
         assert!(l < 0.0, "clockwise");
         let dx = s.scene.dx;
-        let spec = GridSpec::new(
-            s.scene.domain_min,
-            s.scene.domain_max,
-            PAIR_DISTANCE * dx,
-            [false; 2],
-        )
-        .unwrap();
-        let mut grid = CellList::new(spec);
+        let mut grid = core_grid(dx).unwrap();
         assert!(!core_defect(f, dx, &mut grid, |_| 1.0));
         assert!(core_defect(f, dx, &mut grid, |x| if x.norm() < 0.05 {
             0.2

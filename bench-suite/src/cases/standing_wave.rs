@@ -110,15 +110,34 @@ pub fn measured_period(t: &[f64], eta: &[f64]) -> Option<f64> {
     linear_fit(&idx, &z).map(|(slope, _)| 2.0 * slope)
 }
 
-/// The numerical viscosity from the decay of the mechanical energy `E(t)`: the slope of
-/// `ln E` is `-4 nu k^2`. Samples with `E <= 0` are left out.
-pub fn measured_viscosity(t: &[f64], energy: &[f64], k: f64) -> Option<f64> {
-    let (tt, le): (Vec<f64>, Vec<f64>) = t
-        .iter()
-        .zip(energy)
-        .filter(|(_, &e)| e > 0.0)
-        .map(|(&t, &e)| (t, e.ln()))
+/// The numerical viscosity from the envelope of the mechanical energy: the kinetic energy
+/// peaks once per half period, when the surface is flat and all the wave energy is kinetic,
+/// so the largest kinetic energy in each half-period window `[(n - 1/2) T/2, (n + 1/2) T/2)`
+/// samples the envelope, and the slope of its logarithm is `-4 nu k^2`. (The potential
+/// energy of the particles also holds the settling of the column, which in wcsph is larger
+/// than the wave's energy, so it is not used.) `None` with fewer than three peaks.
+pub fn measured_viscosity(t: &[f64], kinetic: &[f64], k: f64, period: f64) -> Option<f64> {
+    let half = 0.5 * period;
+    let mut peaks: Vec<(f64, f64)> = Vec::new();
+    for (&ti, &e) in t.iter().zip(kinetic) {
+        let n = (ti / half + 0.5).floor();
+        match peaks.last_mut() {
+            Some(last) if (last.0 / half + 0.5).floor() == n => {
+                if e > last.1 {
+                    *last = (ti, e);
+                }
+            }
+            _ => peaks.push((ti, e)),
+        }
+    }
+    let (tt, le): (Vec<f64>, Vec<f64>) = peaks
+        .into_iter()
+        .filter(|p| p.1 > 0.0)
+        .map(|(t, e)| (t, e.ln()))
         .unzip();
+    if tt.len() < 3 {
+        return None;
+    }
     linear_fit(&tt, &le).map(|(slope, _)| -slope / (4.0 * k * k))
 }
 
@@ -231,12 +250,14 @@ impl Observer<2> for WaveObserver {
         let mut metrics = BTreeMap::new();
         if solver.is_some() {
             let t: Vec<f64> = self.rows.iter().map(|r| r[0]).collect();
-            if let Some(p) = measured_period(&t, &self.eta) {
-                let exact = self.wave.period();
+            let exact = self.wave.period();
+            let period = measured_period(&t, &self.eta);
+            if let Some(p) = period {
                 metrics.insert("period_error".into(), (p - exact).abs() / exact);
             }
-            let e: Vec<f64> = self.rows.iter().map(|r| r[1] + r[2]).collect();
-            if let Some(nu_num) = measured_viscosity(&t, &e, self.wave.k) {
+            let kinetic: Vec<f64> = self.rows.iter().map(|r| r[1]).collect();
+            let nu_num = measured_viscosity(&t, &kinetic, self.wave.k, period.unwrap_or(exact));
+            if let Some(nu_num) = nu_num {
                 if self.nu > 0.0 {
                     metrics.insert("damping_error".into(), (nu_num - self.nu) / self.nu);
                 } else {
@@ -289,11 +310,14 @@ mod tests {
         let eta: Vec<f64> = t.iter().map(|&s| w.elevation(0.0, s)).collect();
         let p = measured_period(&t, &eta).unwrap();
         assert!((p / w.period() - 1.0).abs() < 1e-4, "{p}");
+        // Kinetic energy of a damped standing wave: cos^2(omega t) under the envelope.
         let e: Vec<f64> = t
             .iter()
-            .map(|&s| (-4.0 * nu * w.k * w.k * s).exp())
+            .map(|&s| (-4.0 * nu * w.k * w.k * s).exp() * (w.omega * s).cos().powi(2))
             .collect();
-        assert!((measured_viscosity(&t, &e, w.k).unwrap() / nu - 1.0).abs() < 1e-9);
+        let got = measured_viscosity(&t, &e, w.k, w.period()).unwrap();
+        assert!((got / nu - 1.0).abs() < 1e-3, "{got}");
+        assert!(measured_viscosity(&t[..100], &e[..100], w.k, w.period()).is_none());
         assert!(measured_period(&t[..10], &eta[..10]).is_none());
         assert_eq!(viscosity("inviscid").unwrap(), 0.0);
         assert!((viscosity("1000").unwrap() - G.sqrt() / 1000.0).abs() < 1e-15);
