@@ -230,7 +230,23 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             };
             s.walls.len()
         ];
+        // Index the fluid now, so that probes answer before the first step.
+        s.refresh_neighbours();
         Ok(s)
+    }
+
+    /// Wraps positions that left the period on a periodic axis and re-indexes, so that the
+    /// state seen between steps (fields, probes) lies in the domain.
+    fn rewrap_if_outside(&mut self) {
+        let spec = self.fluid_list.spec();
+        let (lo, len, per) = (spec.origin(), spec.length(), spec.periodic());
+        let outside = self.fluid.x.iter().any(|x| {
+            (0..D).any(|a| per[a] && (x[a] < lo[a] || x[a] >= lo[a] + len[a]))
+        });
+        if outside {
+            self.skin = SkinTracker::new(self.skin.skin());
+            self.refresh_neighbours();
+        }
     }
 
     /// The options in effect.
@@ -773,6 +789,9 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
             self.time = self.end_time.unwrap_or(self.time);
         }
         self.steps += 1;
+        let t_wrap = std::time::Instant::now();
+        self.rewrap_if_outside();
+        self.timings.add("neighbours", t_wrap.elapsed().as_secs_f64());
         let (fluid, time, bounds) = (&self.fluid, self.time, &self.bounds);
         self.timings
             .time("diagnostics", || check_state(fluid, time, bounds))?;
@@ -1002,8 +1021,95 @@ mod tests {
         let (e2, d2) = rates_error::<QuinticSpline>(80, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
         println!("accel rel err {e1:.3e} -> {e2:.3e}, drho {d1:.3e} -> {d2:.3e}");
         assert!(e1 < 0.03 && e2 < e1 * 0.6, "acceleration error {e1} -> {e2}");
-        assert!(d1 < 1e-2 && d2 < d1, "density rate {d1} -> {d2}");
+        // On the symmetric lattice the discrete divergence of the field cancels pair by pair.
+        assert!(d1 < 1e-12 && d2 < 1e-12, "density rate {d1} -> {d2}");
         let (e3, _) = rates_error::<WendlandC2>(40, &["delta=0.1"]);
         assert!(e3 < 0.05, "wendland acceleration error {e3}");
+    }
+
+    fn solver(scene: &Scene<2>, opts: &[&str]) -> Box<dyn Solver<2> + Send> {
+        let mut om =
+            OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        crate::new_solver(scene, &mut om).unwrap()
+    }
+
+    #[test]
+    fn checkpoint_restart_is_bit_for_bit() {
+        let scene = taylor_green(16, 0.0, 0.01);
+        for opts in [
+            vec!["shifting=on", "cleaning=on"],
+            vec!["integrator=predictor-corrector", "shifting=on", "shift_correct=on"],
+            vec!["integrator=rk2"],
+        ] {
+            let mut a = solver(&scene, &opts);
+            for _ in 0..15 {
+                a.step().unwrap();
+            }
+            let cp = a.checkpoint();
+            let dir = std::env::temp_dir().join(format!("wcsph-ckpt-{}", std::process::id()));
+            let path = dir.join("state.ckpt");
+            cp.write(&path).unwrap();
+            for _ in 0..15 {
+                a.step().unwrap();
+            }
+            let mut b = solver(&scene, &opts);
+            b.restore(&Checkpoint::read(&path).unwrap()).unwrap();
+            for _ in 0..15 {
+                b.step().unwrap();
+            }
+            let _ = std::fs::remove_dir_all(dir);
+            assert_eq!(a.time().to_bits(), b.time().to_bits(), "{opts:?}");
+            assert_eq!(a.fields().fluid, b.fields().fluid, "{opts:?}: states differ");
+        }
+    }
+
+    #[test]
+    fn a_nan_is_a_blow_up_error_naming_the_particle() {
+        let scene = taylor_green(12, 0.0, 0.01);
+        let mut s = solver(&scene, &[]);
+        s.step().unwrap();
+        let mut cp = s.checkpoint();
+        let id = cp.fluid.id[7];
+        cp.fluid.v[7][1] = f64::NAN;
+        s.restore(&cp).unwrap();
+        let err = s.step().unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, SolverError::BlowUp(_)), "{msg}");
+        assert!(msg.contains("non-finite"), "{msg}");
+        assert!(msg.contains(&format!("id {id}")) || msg.contains("particle"), "{msg}");
+    }
+
+    #[test]
+    fn periodic_scene_runs_no_wall_pass_and_stays_in_the_period() {
+        let scene = taylor_green(16, 0.0, 0.01);
+        let mut s = solver(&scene, &["shifting=on"]);
+        for _ in 0..40 {
+            s.step().unwrap();
+        }
+        let t = s.timings();
+        assert!(!t.ran("walls"), "a scene without walls ran the wall pass");
+        assert!(t.ran("geometry") && t.ran("rates") && t.ran("neighbours"));
+        let mut plain = solver(&scene, &["delta=0"]);
+        plain.step().unwrap();
+        assert!(!plain.timings().ran("geometry"), "delta off and no shifting: no geometry pass");
+        for x in &s.fields().fluid.x {
+            assert!(x.iter().all(|&c| (0.0..1.0).contains(&c)), "{x:?} outside the period");
+        }
+        // Probes answer before the first step and at the lattice they reproduce the field.
+        // (Shepard smoothing of the peak: error O((k h)^2), 2% here.)
+        let fresh = solver(&taylor_green(40, 0.0, 0.01), &[]);
+        let pr = fresh.probe(&Vector::<2>::new(0.25, 0.5)).unwrap();
+        let ex = tg_velocity(&Vector::<2>::new(0.25, 0.5));
+        assert!((pr.v - ex).norm() < 0.03, "probe {:?} vs {ex:?}", pr.v);
+    }
+
+    #[test]
+    fn options_reject_unknown_keys_and_bad_values() {
+        let scene = taylor_green(8, 0.0, 0.01);
+        for bad in ["kernal=cubic-spline", "hdx=0.1", "cfl=2", "kernel=gauss", "alpha=-1"] {
+            let mut om = OptionMap::parse(&[bad.to_string()]).unwrap();
+            let e = crate::new_solver(&scene, &mut om).err().expect(bad);
+            assert!(matches!(e, SolverError::Option(_)), "{bad}: {e}");
+        }
     }
 }
