@@ -50,6 +50,9 @@ pub struct WcsphOptions {
     pub shift_coeff: f64,
     /// Correct velocity and density for the shift by a Taylor step (`shift_correct`).
     pub shift_correct: bool,
+    /// Renormalised velocity divergence in the continuity equation (`div_correction`): exact
+    /// for linear fields where the kernel support is cut by a free surface.
+    pub div_correction: bool,
     /// Transport-velocity formulation (`tvf`, Adami et al. 2013).
     pub tvf: bool,
     /// Velocity-divergence cleaning (`cleaning`, Tricco & Price 2012).
@@ -75,12 +78,13 @@ impl WcsphOptions {
         let viscous = scene.physics.viscosity.is_some_and(|nu| nu > 0.0);
         let o = Self {
             kernel: opts.take("kernel", KernelChoice::WendlandC2)?,
-            hdx: opts.take("hdx", 1.3)?,
+            hdx: opts.take("hdx", 1.5)?,
             delta: opts.take("delta", 0.1)?,
             alpha: opts.take("alpha", if viscous { 0.0 } else { 0.02 })?,
             shifting: opts.take("shifting", false)?,
             shift_coeff: opts.take("shift_coeff", 4.0)?,
             shift_correct: opts.take("shift_correct", false)?,
+            div_correction: opts.take("div_correction", false)?,
             tvf: opts.take("tvf", false)?,
             cleaning: opts.take("cleaning", false)?,
             cleaning_sigma: opts.take("cleaning_sigma", 1.0)?,

@@ -36,6 +36,8 @@ struct Geometry<const D: usize> {
     shift_drho: f64,
     /// Smallest eigenvalue of the moment matrix (1 inside, below 0.55 on a free surface).
     lambda: f64,
+    /// Inverse moment matrix over fluid and wall neighbours (velocity-divergence correction).
+    l_all: Mat<D>,
 }
 
 impl<const D: usize> Default for Geometry<D> {
@@ -46,6 +48,7 @@ impl<const D: usize> Default for Geometry<D> {
             shift_dv: Vector::zeros(),
             shift_drho: 0.0,
             lambda: 1.0,
+            l_all: Mat::identity(),
         }
     }
 }
@@ -256,7 +259,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
 
     /// Whether the geometry pass is needed.
     fn needs_geometry(&self) -> bool {
-        self.opts.delta > 0.0 || self.opts.shifting
+        self.opts.delta > 0.0 || self.opts.shifting || self.opts.div_correction
     }
 
     /// Clears the geometry outputs that the rates read, when the geometry pass does not run.
@@ -349,6 +352,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let shifting = self.opts.shifting;
         let correct = shifting && self.opts.shift_correct;
         let need_grad_rho = self.opts.delta > 0.0 || correct;
+        let div_correction = self.opts.div_correction;
         let free_surface = self.free_surface;
         // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, with the anti-pairing weight
         // 1 + R (W / W(dx))^n, R = 0.2, n = 4.
@@ -441,12 +445,18 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             } else {
                 (Vector::zeros(), 0.0)
             };
+            let l_all = if div_correction {
+                m_all.try_inverse().unwrap_or_else(Mat::identity)
+            } else {
+                Mat::identity()
+            };
             *out = Geometry {
                 grad_rho,
                 shift,
                 shift_dv,
                 shift_drho,
                 lambda,
+                l_all,
             };
         });
     }
@@ -484,6 +494,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         };
         let ch2 = c0 * c0;
         let sigma = self.opts.cleaning_sigma;
+        let div_correction = self.opts.div_correction;
         let ps = &self.pair;
         par_gather(&mut self.rates, |i, out| {
             let xi = f.x[i];
@@ -497,10 +508,10 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             } = ps[i];
             let psi_i = psi.map_or(0.0, |s| s[i] * ir_i * ir_i);
             let gr_i = geo[i].grad_rho;
-            // (acceleration, div-v sum, delta sum, psi rate)
-            type Acc<const D: usize> = (Vector<D>, f64, f64, f64);
-            let zero: Acc<D> = (Vector::zeros(), 0.0, 0.0, 0.0);
-            let (mut a, div, dsum, dpsi) =
+            // (acceleration, raw velocity gradient sum V (v_j - v_i) grad^T, delta sum, psi rate)
+            type Acc<const D: usize> = (Vector<D>, Mat<D>, f64, f64);
+            let zero: Acc<D> = (Vector::zeros(), Mat::zeros(), 0.0, 0.0);
+            let (mut a, gv, dsum, dpsi) =
                 fl.fold_neighbours(&xi, &f.x, support, zero, |(a, div, dsum, dpsi), j, d, r| {
                     let fr = k.f_ij(r);
                     let grad = d * fr;
@@ -537,15 +548,15 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                     } else {
                         dpsi
                     };
-                    (a, div + vol_j * vdotg, dsum, dpsi)
+                    (a, div - (vij * vol_j) * grad.transpose(), dsum, dpsi)
                 });
-            let mut div = div;
+            let mut gv = gv;
             if has_walls {
-                let (aw, divw) = wl.fold_neighbours(
+                let (aw, gvw) = wl.fold_neighbours(
                     &xi,
                     &w.x,
                     support,
-                    (Vector::<D>::zeros(), 0.0),
+                    (Vector::<D>::zeros(), Mat::<D>::zeros()),
                     |(a, div), j, d, r| {
                         let fr = k.f_ij(r);
                         let grad = d * fr;
@@ -567,20 +578,27 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                                 / (r * r + eta2);
                             a += v_rel * s;
                         }
-                        (a, div + vol_w * (vi - w.v[j]).dot(&grad))
+                        (a, div - ((vi - w.v[j]) * vol_w) * grad.transpose())
                     },
                 );
                 a += aw;
-                div += divw;
+                gv += gvw;
             }
             if let Some(g) = accel {
                 a += g;
             }
             let psi_raw = psi.map_or(0.0, |s| s[i]);
             let gi = &geo[i];
+            // -div v: plain trace of the raw gradient, or with the renormalisation L (exact
+            // for linear fields, also where the support is cut by a free surface).
+            let neg_div = if div_correction {
+                -gi.l_all.component_mul(&gv).sum()
+            } else {
+                -gv.trace()
+            };
             *out = Rates {
                 a: a + gi.shift_dv,
-                drho: rho_i * div + delta_coef * dsum + gi.shift_drho,
+                drho: rho_i * neg_div + delta_coef * dsum + gi.shift_drho,
                 dpsi: dpsi - sigma * c0 * psi_raw / h,
             };
         });

@@ -227,6 +227,16 @@ impl Reference {
 }
 
 impl Case<2> for EllipticDrop {
+    /// WCSPH: the velocity divergence renormalised where the free surface cuts the kernel
+    /// (N = 40: semi_axis_error 0.0076 with it, 0.021 without; energy_drift 0.027 with it,
+    /// 0.005 without).
+    fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
+        match variant {
+            "wcsph" => &[("div_correction", "on")],
+            _ => &[],
+        }
+    }
+
     fn info(&self) -> &'static CaseInfo {
         &INFO
     }
