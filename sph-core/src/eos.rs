@@ -106,7 +106,14 @@ impl EquationOfState {
         match *self {
             Self::Tait {
                 rho0, c0, gamma, ..
-            } => c0 * (rho / rho0).max(1e-12).powf(0.5 * (gamma - 1.0)),
+            } => {
+                let r = (rho / rho0).max(1e-12);
+                if gamma == 7.0 {
+                    c0 * r * r * r
+                } else {
+                    c0 * r.powf(0.5 * (gamma - 1.0))
+                }
+            }
             Self::Linear { c0, .. } => c0,
         }
     }

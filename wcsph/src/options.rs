@@ -32,6 +32,37 @@ impl std::fmt::Display for EosChoice {
     }
 }
 
+/// Which diffusive term in the continuity equation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeltaForm {
+    /// Antuono et al. (2010): with the renormalised density gradients, consistent where the
+    /// density has a gradient at rest (gravity) and at free surfaces.
+    Antuono,
+    /// Molteni & Colagrossi (2009): the plain difference term, no gradient pass; for flows
+    /// without gravity or free surface.
+    Molteni,
+}
+
+impl std::str::FromStr for DeltaForm {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "antuono" => Ok(Self::Antuono),
+            "molteni" => Ok(Self::Molteni),
+            _ => Err(format!("unknown delta_form '{s}' (known: antuono, molteni)")),
+        }
+    }
+}
+
+impl std::fmt::Display for DeltaForm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Antuono => "antuono",
+            Self::Molteni => "molteni",
+        })
+    }
+}
+
 /// Every WCSPH option in effect for a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WcsphOptions {
@@ -41,6 +72,9 @@ pub struct WcsphOptions {
     pub hdx: f64,
     /// delta-SPH diffusion coefficient, 0 to switch off (`delta`).
     pub delta: f64,
+    /// Form of the diffusive term (`delta_form`; default Antuono where the scene has gravity
+    /// or a free surface, Molteni otherwise).
+    pub delta_form: DeltaForm,
     /// Monaghan artificial viscosity alpha, 0 to switch off (`alpha`).
     pub alpha: f64,
     /// Particle shifting (`shifting`).
@@ -80,6 +114,14 @@ impl WcsphOptions {
             kernel: opts.take("kernel", KernelChoice::WendlandC2)?,
             hdx: opts.take("hdx", 1.5)?,
             delta: opts.take("delta", 0.1)?,
+            delta_form: opts.take(
+                "delta_form",
+                if scene.physics.gravity.is_some() || scene.physics.free_surface {
+                    DeltaForm::Antuono
+                } else {
+                    DeltaForm::Molteni
+                },
+            )?,
             alpha: opts.take("alpha", if viscous { 0.0 } else { 0.02 })?,
             shifting: opts.take("shifting", false)?,
             shift_coeff: opts.take("shift_coeff", 4.0)?,

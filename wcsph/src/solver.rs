@@ -6,7 +6,7 @@
 //! detection, shifting), `rates` (continuity + delta term, pressure, viscosities, cleaning),
 //! `integrate`, `diagnostics` (blow-up checks).
 
-use crate::options::{EosChoice, WcsphOptions};
+use crate::options::{DeltaForm, EosChoice, WcsphOptions};
 use nalgebra::SMatrix;
 use sph_core::boundary::{extrapolate_wall_state, WallSlip, WallState};
 use sph_core::diagnostics::{check_state, BlowUp, BlowUpBounds};
@@ -23,19 +23,17 @@ use sph_core::{
 
 type Mat<const D: usize> = SMatrix<f64, D, D>;
 
-/// Per-particle output of the geometry pass.
+/// Per-particle output of the geometry pass (renormalisation-based quantities).
 #[derive(Clone, Copy, Debug)]
 struct Geometry<const D: usize> {
-    /// Renormalised density gradient (delta-SPH).
+    /// Renormalised density gradient (delta-SPH of Antuono et al.; shift correction).
     grad_rho: Vector<D>,
-    /// Shifting velocity (displacement per unit time).
-    shift: Vector<D>,
-    /// Rate corrections for the shift, `(u_s . grad) v` and `u_s . grad rho`: the particle
-    /// moves with `v + u_s`, so its values change at the convective rate of the shift.
-    shift_dv: Vector<D>,
-    shift_drho: f64,
+    /// Renormalised velocity gradient, `G_ab = d v_a / d x_b` (shift correction).
+    grad_v: Mat<D>,
     /// Smallest eigenvalue of the moment matrix (1 inside, below 0.55 on a free surface).
     lambda: f64,
+    /// Outward unit normal where the kernel support is cut (zero inside).
+    normal: Vector<D>,
     /// Inverse moment matrix over fluid and wall neighbours (velocity-divergence correction).
     l_all: Mat<D>,
 }
@@ -44,10 +42,9 @@ impl<const D: usize> Default for Geometry<D> {
     fn default() -> Self {
         Self {
             grad_rho: Vector::zeros(),
-            shift: Vector::zeros(),
-            shift_dv: Vector::zeros(),
-            shift_drho: 0.0,
+            grad_v: Mat::zeros(),
             lambda: 1.0,
+            normal: Vector::zeros(),
             l_all: Mat::identity(),
         }
     }
@@ -59,6 +56,8 @@ struct Rates<const D: usize> {
     a: Vector<D>,
     drho: f64,
     dpsi: f64,
+    /// Shifting velocity: the particle moves with `v + shift`.
+    shift: Vector<D>,
 }
 
 impl<const D: usize> Default for Rates<D> {
@@ -67,22 +66,23 @@ impl<const D: usize> Default for Rates<D> {
             a: Vector::zeros(),
             drho: 0.0,
             dpsi: 0.0,
+            shift: Vector::zeros(),
         }
     }
 }
 
-/// The state of a fluid particle as its neighbours read it.
+/// The state of a fluid particle as its neighbours read it, in one cache line (2D).
 #[derive(Clone, Copy, Debug)]
 #[repr(align(64))]
 struct PairState<const D: usize> {
     v: Vector<D>,
     rho: f64,
-    m: f64,
     vol: f64,
     /// p / rho^2.
     po: f64,
     inv_rho: f64,
-    c: f64,
+    /// Renormalised density gradient (zero unless the geometry pass computes it).
+    grad_rho: Vector<D>,
 }
 
 impl<const D: usize> Default for PairState<D> {
@@ -90,11 +90,10 @@ impl<const D: usize> Default for PairState<D> {
         Self {
             v: Vector::zeros(),
             rho: 1.0,
-            m: 0.0,
             vol: 0.0,
             po: 0.0,
             inv_rho: 1.0,
-            c: 0.0,
+            grad_rho: Vector::zeros(),
         }
     }
 }
@@ -259,12 +258,9 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
 
     /// Whether the geometry pass is needed.
     fn needs_geometry(&self) -> bool {
-        self.opts.delta > 0.0 || self.opts.shifting || self.opts.div_correction
-    }
-
-    /// Clears the geometry outputs that the rates read, when the geometry pass does not run.
-    fn clear_geometry(&mut self) {
-        self.geometry.fill(Geometry::default());
+        self.needs_grad_rho()
+            || self.opts.div_correction
+            || (self.opts.shifting && self.free_surface)
     }
 
     /// Wraps periodic positions and rebuilds the fluid cell list when the skin requires it,
@@ -311,11 +307,10 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 *ps = PairState {
                     v: *v,
                     rho: *rho,
-                    m: *m,
                     vol: *vol,
                     po: *p * ir * ir,
                     inv_rho: ir,
-                    c: eos.sound_speed(*rho),
+                    grad_rho: Vector::zeros(),
                 };
             });
     }
@@ -338,28 +333,20 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         }
     }
 
-    /// Renormalised density gradient, free-surface indicator and shifting velocity, from one
-    /// sweep over the neighbours.
+    /// Renormalised density and velocity gradients, free-surface indicator and normal, and
+    /// the inverse moment matrix, from one sweep over the neighbours; each only when needed.
     fn geometry_pass(&mut self) {
         let k = &self.kernel;
-        let h = k.h;
         let support = k.support();
         let f = &self.fluid;
         let ps = &self.pair;
         let w = &self.walls;
         let (fl, wl) = (&self.fluid_list, &self.wall_list);
         let has_walls = self.has_walls;
-        let shifting = self.opts.shifting;
-        let correct = shifting && self.opts.shift_correct;
-        let need_grad_rho = self.opts.delta > 0.0 || correct;
+        let need_grad_rho = self.needs_grad_rho();
+        let need_grad_v = self.opts.shifting && self.opts.shift_correct;
         let div_correction = self.opts.div_correction;
         let free_surface = self.free_surface;
-        // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, with the anti-pairing weight
-        // 1 + R (W / W(dx))^n, R = 0.2, n = 4.
-        let w_dx = k.w(h / self.opts.hdx);
-        let shift_scale = self.opts.shift_coeff * h * self.u_ref;
-        // A shift never moves a particle faster than the flow's reference speed.
-        let max_shift_speed = self.u_ref.max(1e-12);
         par_gather(&mut self.geometry, |i, out| {
             let xi = f.x[i];
             let (rho_i, v_i) = (f.rho[i], f.v[i]);
@@ -380,14 +367,8 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 } else {
                     g
                 };
-                let c = if shifting {
-                    let q = k.w(r) / w_dx;
-                    let q2 = q * q;
-                    c + grad * (vol * (1.0 + 0.2 * q2 * q2))
-                } else {
-                    c
-                };
-                let gv = if correct {
+                let c = if free_surface { c + grad * vol } else { c };
+                let gv = if need_grad_v {
                     gv + ((v_j - v_i) * vol) * grad.transpose()
                 } else {
                     gv
@@ -408,62 +389,56 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 (m_f, c)
             };
             let l_f = m_f.try_inverse();
-            let grad_rho = if need_grad_rho {
-                l_f.map_or(g, |l| l * g)
-            } else {
-                Vector::zeros()
-            };
-            let lambda = if free_surface {
-                min_eigenvalue(&m_all)
-            } else {
-                1.0
-            };
-            let mut shift = Vector::<D>::zeros();
-            if shifting && lambda > 0.2 {
-                shift = -c * shift_scale;
-                if free_surface && lambda < LAMBDA_NEAR {
-                    // Near a free surface only the tangential part is kept; the normal is the
-                    // outward direction of decreasing kernel sum.
-                    let gc = m_all.try_inverse().map_or(c, |l| l * c);
-                    let nn = gc.norm();
-                    if nn > 0.0 {
-                        let n = -gc / nn;
-                        shift -= n * n.dot(&shift);
-                    }
-                    if lambda < LAMBDA_SURFACE {
-                        shift *= 0.5;
-                    }
-                }
-                let s = shift.norm();
-                if s > max_shift_speed {
-                    shift *= max_shift_speed / s;
+            let l_all = m_all.try_inverse();
+            let mut geo = Geometry::default();
+            if need_grad_rho {
+                geo.grad_rho = l_f.map_or(g, |l| l * g);
+            }
+            if need_grad_v {
+                geo.grad_v = l_f.map_or(gv, |l| gv * l.transpose());
+            }
+            if free_surface {
+                geo.lambda = min_eigenvalue(&m_all);
+                // Outward: the kernel sum decreases across the surface.
+                let gc = l_all.map_or(c, |l| l * c);
+                let nn = gc.norm();
+                if geo.lambda < LAMBDA_NEAR && nn > 0.0 {
+                    geo.normal = -gc / nn;
                 }
             }
-            let (shift_dv, shift_drho) = if correct {
-                let grad_v = l_f.map_or(gv, |l| gv * l.transpose());
-                (grad_v * shift, shift.dot(&grad_rho))
-            } else {
-                (Vector::zeros(), 0.0)
-            };
-            let l_all = if div_correction {
-                m_all.try_inverse().unwrap_or_else(Mat::identity)
-            } else {
-                Mat::identity()
-            };
-            *out = Geometry {
-                grad_rho,
-                shift,
-                shift_dv,
-                shift_drho,
-                lambda,
-                l_all,
-            };
+            if div_correction {
+                geo.l_all = l_all.unwrap_or_else(Mat::identity);
+            }
+            *out = geo;
         });
+        if need_grad_rho {
+            for (p, g) in self.pair.iter_mut().zip(&self.geometry) {
+                p.grad_rho = g.grad_rho;
+            }
+        }
+    }
+
+    /// Whether the renormalised density gradient is needed (Antuono's delta term, or the
+    /// shift correction).
+    fn needs_grad_rho(&self) -> bool {
+        (self.opts.delta > 0.0 && self.opts.delta_form == DeltaForm::Antuono)
+            || (self.opts.shifting && self.opts.shift_correct)
     }
 
     /// Continuity with the delta term, pressure gradient, artificial and laminar viscosity,
     /// body forces, wall interactions and divergence cleaning.
     fn rates_pass(&mut self) {
+        // The shifting sum and the full velocity-gradient matrix are accumulated only in the
+        // variants that need them, so that the others keep their sums in registers.
+        match (self.opts.shifting, self.opts.div_correction) {
+            (false, false) => self.rates_impl::<false, false>(),
+            (true, false) => self.rates_impl::<true, false>(),
+            (false, true) => self.rates_impl::<false, true>(),
+            (true, true) => self.rates_impl::<true, true>(),
+        }
+    }
+
+    fn rates_impl<const SHIFT: bool, const DIVC: bool>(&mut self) {
         let k = &self.kernel;
         let h = k.h;
         let support = k.support();
@@ -494,8 +469,20 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         };
         let ch2 = c0 * c0;
         let sigma = self.opts.cleaning_sigma;
-        let div_correction = self.opts.div_correction;
         let ps = &self.pair;
+        let eos = self.eos;
+        let free_surface = self.free_surface;
+        let correct = SHIFT && self.opts.shift_correct;
+        // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, with the anti-pairing weight
+        // 1 + R (W / W(dx))^n, R = 0.2, n = 4; never faster than the reference speed.
+        let w_dx = k.w(h / self.opts.hdx);
+        let shift_scale = self.opts.shift_coeff * h * self.u_ref;
+        let max_shift_speed = self.u_ref.max(1e-12);
+        let shift_weight = |r: f64| {
+            let q = k.w(r) / w_dx;
+            let q2 = q * q;
+            1.0 + 0.2 * q2 * q2
+        };
         par_gather(&mut self.rates, |i, out| {
             let xi = f.x[i];
             let PairState {
@@ -503,22 +490,27 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 rho: rho_i,
                 po: po_i,
                 inv_rho: ir_i,
-                c: c_i,
+                grad_rho: gr_i,
                 ..
             } = ps[i];
+            let c_i = eos.sound_speed(rho_i);
             let psi_i = psi.map_or(0.0, |s| s[i] * ir_i * ir_i);
-            let gr_i = geo[i].grad_rho;
-            // (acceleration, raw velocity gradient sum V (v_j - v_i) grad^T, delta sum, psi rate)
-            type Acc<const D: usize> = (Vector<D>, Mat<D>, f64, f64);
-            let zero: Acc<D> = (Vector::zeros(), Mat::zeros(), 0.0, 0.0);
-            let (mut a, gv, dsum, dpsi) =
-                fl.fold_neighbours(&xi, &f.x, support, zero, |(a, div, dsum, dpsi), j, d, r| {
+            // (acceleration, raw velocity gradient sum V (v_j - v_i) grad^T (DIVC) or its
+            // trace, delta sum, psi rate, shifting sum (SHIFT))
+            type Acc<const D: usize> = (Vector<D>, Mat<D>, f64, f64, f64, Vector<D>);
+            let zero: Acc<D> = (Vector::zeros(), Mat::zeros(), 0.0, 0.0, 0.0, Vector::zeros());
+            let (mut a, mut gv, mut tr, dsum, dpsi, mut csum) = fl.fold_neighbours(
+                &xi,
+                &f.x,
+                support,
+                zero,
+                |(a, gv, tr, dsum, dpsi, csum), j, d, r| {
                     let fr = k.f_ij(r);
                     let grad = d * fr;
                     let q = &ps[j];
-                    let (m_j, vol_j) = (q.m, q.vol);
+                    let vol_j = q.vol;
+                    let m_j = vol_j * q.rho;
                     let vij = vi - q.v;
-                    let vdotg = vij.dot(&grad);
                     let r2 = r * r;
                     let inv_r2 = 1.0 / (r2 + eta2);
                     let mut coef = -m_j * (po_i + q.po);
@@ -526,7 +518,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                         let vr = vij.dot(&d);
                         if vr < 0.0 {
                             let mu = h * vr / (r2 + eta2_av);
-                            let c_bar = 0.5 * (c_i + q.c);
+                            let c_bar = 0.5 * (c_i + eos.sound_speed(q.rho));
                             coef += m_j * alpha * c_bar * mu * 2.0 / (rho_i + q.rho);
                         }
                     }
@@ -535,8 +527,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                         a += vij * (m_j * nu * (ir_i + q.inv_rho) * fr * r2 * inv_r2);
                     }
                     let dsum = if delta {
-                        let psi_ij = -d * (2.0 * (q.rho - rho_i) * inv_r2)
-                            - (gr_i + geo[j].grad_rho);
+                        let psi_ij = -d * (2.0 * (q.rho - rho_i) * inv_r2) - (gr_i + q.grad_rho);
                         dsum + vol_j * psi_ij.dot(&grad)
                     } else {
                         dsum
@@ -544,62 +535,107 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                     let dpsi = if let Some(ps) = psi {
                         let ir_j = q.inv_rho;
                         a -= grad * (m_j * (psi_i + ps[j] * ir_j * ir_j));
-                        dpsi + ch2 * m_j * vdotg
+                        dpsi + ch2 * m_j * vij.dot(&grad)
                     } else {
                         dpsi
                     };
-                    (a, div - (vij * vol_j) * grad.transpose(), dsum, dpsi)
-                });
-            let mut gv = gv;
+                    let csum = if SHIFT {
+                        csum + grad * (vol_j * shift_weight(r))
+                    } else {
+                        csum
+                    };
+                    let (gv, tr) = if DIVC {
+                        (gv - (vij * vol_j) * grad.transpose(), tr)
+                    } else {
+                        (gv, tr - vol_j * vij.dot(&grad))
+                    };
+                    (a, gv, tr, dsum, dpsi, csum)
+                },
+            );
             if has_walls {
-                let (aw, gvw) = wl.fold_neighbours(
+                let (aw, gvw, trw, cw) = wl.fold_neighbours(
                     &xi,
                     &w.x,
                     support,
-                    (Vector::<D>::zeros(), Mat::<D>::zeros()),
-                    |(a, div), j, d, r| {
+                    (Vector::<D>::zeros(), Mat::<D>::zeros(), 0.0, Vector::<D>::zeros()),
+                    |(a, gv, tr, csum), j, d, r| {
                         let fr = k.f_ij(r);
                         let grad = d * fr;
                         let st = &ws[j];
                         let rho_w = st.rho;
                         let vol_w = w.vol[j];
                         let m_w = rho_w * vol_w;
+                        let r2 = r * r;
                         let mut coef = -m_w * (po_i + st.p / (rho_w * rho_w));
-                        let _ = ir_i;
                         let v_rel = vi - st.v_visc;
                         let vr = v_rel.dot(&d);
                         if alpha > 0.0 && vr < 0.0 {
-                            let mu = h * vr / (r * r + eta2_av);
+                            let mu = h * vr / (r2 + eta2_av);
                             coef += m_w * alpha * c0 * mu / (0.5 * (rho_i + rho_w));
                         }
                         let mut a = a + grad * coef;
                         if viscous && !free_slip {
-                            let s = m_w * nu * (rho_i + rho_w) / (rho_i * rho_w) * fr * r * r
-                                / (r * r + eta2);
-                            a += v_rel * s;
+                            a += v_rel * (m_w * nu * (ir_i + 1.0 / rho_w) * fr * r2 / (r2 + eta2));
                         }
-                        (a, div - ((vi - w.v[j]) * vol_w) * grad.transpose())
+                        let csum = if SHIFT {
+                            csum + grad * (vol_w * shift_weight(r))
+                        } else {
+                            csum
+                        };
+                        let vw = (vi - w.v[j]) * vol_w;
+                        let (gv, tr) = if DIVC {
+                            (gv - vw * grad.transpose(), tr)
+                        } else {
+                            (gv, tr - vw.dot(&grad))
+                        };
+                        (a, gv, tr, csum)
                     },
                 );
                 a += aw;
                 gv += gvw;
+                tr += trw;
+                csum += cw;
             }
             if let Some(g) = accel {
                 a += g;
             }
-            let psi_raw = psi.map_or(0.0, |s| s[i]);
             let gi = &geo[i];
             // -div v: plain trace of the raw gradient, or with the renormalisation L (exact
             // for linear fields, also where the support is cut by a free surface).
-            let neg_div = if div_correction {
+            let neg_div = if DIVC {
                 -gi.l_all.component_mul(&gv).sum()
             } else {
-                -gv.trace()
+                -tr
             };
+            let mut drho = rho_i * neg_div + delta_coef * dsum;
+            let mut shift = Vector::<D>::zeros();
+            if SHIFT && gi.lambda > 0.2 {
+                shift = -csum * shift_scale;
+                if free_surface && gi.lambda < LAMBDA_NEAR {
+                    // Near a free surface only the tangential part is kept.
+                    let n = gi.normal;
+                    shift -= n * n.dot(&shift);
+                    if gi.lambda < LAMBDA_SURFACE {
+                        shift *= 0.5;
+                    }
+                }
+                let s = shift.norm();
+                if s > max_shift_speed {
+                    shift *= max_shift_speed / s;
+                }
+                if correct {
+                    // The particle moves with v + u_s: its values change at the convective
+                    // rate of the shift.
+                    a += gi.grad_v * shift;
+                    drho += shift.dot(&gr_i);
+                }
+            }
+            let psi_raw = psi.map_or(0.0, |s| s[i]);
             *out = Rates {
-                a: a + gi.shift_dv,
-                drho: rho_i * neg_div + delta_coef * dsum + gi.shift_drho,
+                a,
+                drho,
                 dpsi: dpsi - sigma * c0 * psi_raw / h,
+                shift,
             };
         });
     }
@@ -746,7 +782,6 @@ impl<K: KernelShape, const D: usize> Integrable for Wcsph<K, D> {
     }
 
     fn drift(&mut self, dt: f64, from_stored: bool) {
-        let geo = &self.geometry;
         let shifting = self.opts.shifting;
         for i in 0..self.fluid.len() {
             let base = if from_stored {
@@ -756,7 +791,7 @@ impl<K: KernelShape, const D: usize> Integrable for Wcsph<K, D> {
             };
             let mut u = self.fluid.v[i];
             if shifting {
-                u += geo[i].shift;
+                u += self.rates[i].shift;
             }
             self.fluid.x[i] = base + u * dt;
         }
@@ -858,7 +893,7 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
         let mut shift = Vec::with_capacity(n * D);
         for i in 0..n {
             a.extend(self.rates[i].a.iter());
-            shift.extend(self.geometry[i].shift.iter());
+            shift.extend(self.rates[i].shift.iter());
         }
         Checkpoint {
             time: self.time,
@@ -875,13 +910,6 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
                 ("drho".into(), self.rates.iter().map(|r| r.drho).collect()),
                 ("dpsi".into(), self.rates.iter().map(|r| r.dpsi).collect()),
                 ("shift".into(), shift),
-                (
-                    "grad_rho".into(),
-                    self.geometry
-                        .iter()
-                        .flat_map(|g| g.grad_rho.iter().copied().collect::<Vec<_>>())
-                        .collect(),
-                ),
             ],
         }
     }
@@ -897,12 +925,11 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
                 .filter(|a| a.len() == len)
                 .ok_or_else(|| bad(name))
         };
-        let (a, drho, dpsi, shift, grad_rho) = (
+        let (a, drho, dpsi, shift) = (
             get("a", n * D)?,
             get("drho", n)?,
             get("dpsi", n)?,
             get("shift", n * D)?,
-            get("grad_rho", n * D)?,
         );
         self.fluid = cp.fluid.clone();
         self.walls = cp.walls.clone();
@@ -917,15 +944,12 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
                 a: vec_at(a, i),
                 drho: drho[i],
                 dpsi: dpsi[i],
-            })
-            .collect();
-        self.geometry = (0..n)
-            .map(|i| Geometry {
-                grad_rho: vec_at(grad_rho, i),
                 shift: vec_at(shift, i),
-                ..Geometry::default()
             })
             .collect();
+        // Geometry is recomputed by every evaluation before it is read.
+        self.geometry = vec![Geometry::default(); n];
+        self.pair = vec![PairState::default(); n];
         self.stored = ParticleSet::new();
         self.skin = SkinTracker::new(self.skin.skin());
         // The saved fluid is in the cell order of its last evaluation; re-index it (a
@@ -1106,10 +1130,12 @@ mod tests {
         }
         let t = s.timings();
         assert!(!t.ran("walls"), "a scene without walls ran the wall pass");
-        assert!(t.ran("geometry") && t.ran("rates") && t.ran("neighbours"));
-        let mut plain = solver(&scene, &["delta=0"]);
-        plain.step().unwrap();
-        assert!(!plain.timings().ran("geometry"), "delta off and no shifting: no geometry pass");
+        assert!(t.ran("rates") && t.ran("neighbours"));
+        // Without gravity or free surface the diffusive term needs no gradient pass.
+        assert!(!t.ran("geometry"), "periodic shifting flow ran the geometry pass");
+        let mut antuono = solver(&scene, &["delta_form=antuono"]);
+        antuono.step().unwrap();
+        assert!(antuono.timings().ran("geometry"), "Antuono's term needs the gradient pass");
         for x in &s.fields().fluid.x {
             assert!(x.iter().all(|&c| (0.0..1.0).contains(&c)), "{x:?} outside the period");
         }
