@@ -155,7 +155,11 @@ mod tests {
                 continue;
             }
             // Exact up to the density variation in rho_f (about 2e-3 here).
-            assert!((s.p - exact).abs() < 3e-3 * exact, "wall at y={y}: {} vs {exact}", s.p);
+            assert!(
+                (s.p - exact).abs() < 3e-3 * exact,
+                "wall at y={y}: {} vs {exact}",
+                s.p
+            );
             // No-slip ghost velocity: 2 v_w - 0.
             assert!((s.v_visc[0] - 0.2).abs() < 1e-12);
         }

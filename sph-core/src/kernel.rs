@@ -452,7 +452,11 @@ mod tests {
             for r in [0.05, 0.7, 1.3, 2.2, 3.5] {
                 let f = k.f_ij(r);
                 let ex = k.dw_dr(r) / r;
-                assert!((f - ex).abs() < 1e-12 * (1.0 + ex.abs()), "{} F({r}) {f} vs {ex}", K::NAME);
+                assert!(
+                    (f - ex).abs() < 1e-12 * (1.0 + ex.abs()),
+                    "{} F({r}) {f} vs {ex}",
+                    K::NAME
+                );
             }
             assert!(k.f_ij(0.0).is_finite());
             // Vector gradient points along r_ij with the radial derivative as magnitude.

@@ -376,7 +376,11 @@ impl<const D: usize> CellList<D> {
         let order: &[u32] = if self.direct { &[] } else { &self.order };
         self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
             for k in lo..hi {
-                let j = if order.is_empty() { k } else { order[k] as usize };
+                let j = if order.is_empty() {
+                    k
+                } else {
+                    order[k] as usize
+                };
                 let d = xq - xs[j];
                 let d2 = d.norm_squared();
                 if d2 < r2 {

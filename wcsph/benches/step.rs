@@ -54,9 +54,11 @@ fn step(c: &mut Criterion) {
         solver.step().unwrap();
         let particles = scene.fluid.len();
         g.throughput(Throughput::Elements(particles as u64));
-        g.bench_with_input(BenchmarkId::from_parameter(particles), &particles, |b, _| {
-            b.iter(|| solver.step().unwrap())
-        });
+        g.bench_with_input(
+            BenchmarkId::from_parameter(particles),
+            &particles,
+            |b, _| b.iter(|| solver.step().unwrap()),
+        );
     }
     g.finish();
 }

@@ -49,7 +49,9 @@ impl std::str::FromStr for DeltaForm {
         match s {
             "antuono" => Ok(Self::Antuono),
             "molteni" => Ok(Self::Molteni),
-            _ => Err(format!("unknown delta_form '{s}' (known: antuono, molteni)")),
+            _ => Err(format!(
+                "unknown delta_form '{s}' (known: antuono, molteni)"
+            )),
         }
     }
 }
@@ -108,7 +110,10 @@ pub struct WcsphOptions {
 impl WcsphOptions {
     /// Takes the WCSPH keys from `opts` (defaults depend on the scene: no artificial
     /// viscosity when the scene is viscous), rejecting unknown keys.
-    pub fn from_map<const D: usize>(opts: &mut OptionMap, scene: &Scene<D>) -> Result<Self, SolverError> {
+    pub fn from_map<const D: usize>(
+        opts: &mut OptionMap,
+        scene: &Scene<D>,
+    ) -> Result<Self, SolverError> {
         let viscous = scene.physics.viscosity.is_some_and(|nu| nu > 0.0);
         let o = Self {
             kernel: opts.take("kernel", KernelChoice::WendlandC2)?,

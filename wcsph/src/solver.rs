@@ -242,9 +242,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
     fn rewrap_if_outside(&mut self) {
         let spec = self.fluid_list.spec();
         let (lo, len, per) = (spec.origin(), spec.length(), spec.periodic());
-        let outside = self.fluid.x.iter().any(|x| {
-            (0..D).any(|a| per[a] && (x[a] < lo[a] || x[a] >= lo[a] + len[a]))
-        });
+        let outside = self
+            .fluid
+            .x
+            .iter()
+            .any(|x| (0..D).any(|a| per[a] && (x[a] < lo[a] || x[a] >= lo[a] + len[a])));
         if outside {
             self.skin = SkinTracker::new(self.skin.skin());
             self.refresh_neighbours();
@@ -498,7 +500,14 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             // (acceleration, raw velocity gradient sum V (v_j - v_i) grad^T (DIVC) or its
             // trace, delta sum, psi rate, shifting sum (SHIFT))
             type Acc<const D: usize> = (Vector<D>, Mat<D>, f64, f64, f64, Vector<D>);
-            let zero: Acc<D> = (Vector::zeros(), Mat::zeros(), 0.0, 0.0, 0.0, Vector::zeros());
+            let zero: Acc<D> = (
+                Vector::zeros(),
+                Mat::zeros(),
+                0.0,
+                0.0,
+                0.0,
+                Vector::zeros(),
+            );
             let (mut a, mut gv, mut tr, dsum, dpsi, mut csum) = fl.fold_neighbours(
                 &xi,
                 &f.x,
@@ -557,7 +566,12 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                     &xi,
                     &w.x,
                     support,
-                    (Vector::<D>::zeros(), Mat::<D>::zeros(), 0.0, Vector::<D>::zeros()),
+                    (
+                        Vector::<D>::zeros(),
+                        Mat::<D>::zeros(),
+                        0.0,
+                        Vector::<D>::zeros(),
+                    ),
                     |(a, gv, tr, csum), j, d, r| {
                         let fr = k.f_ij(r);
                         let grad = d * fr;
@@ -649,7 +663,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             .zip(&self.rates)
             .zip(&self.fluid.rho)
             .fold((0.0f64, 0.0f64, 0.0f64), |(v, a, r), ((vi, ri), rho)| {
-                (v.max(vi.norm_squared()), a.max(ri.a.norm_squared()), r.max(*rho))
+                (
+                    v.max(vi.norm_squared()),
+                    a.max(ri.a.norm_squared()),
+                    r.max(*rho),
+                )
             });
         let c = self.eos.sound_speed(rhomax).max(self.c0);
         let (mut dt, limit) = self
@@ -838,13 +856,17 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
             .add("integrate", (t0.elapsed().as_secs_f64() - passes).max(0.0));
         self.dt = dt;
         self.time += dt;
-        if self.end_time.is_some_and(|t| (t - self.time).abs() < 1e-12 * t.max(1.0)) {
+        if self
+            .end_time
+            .is_some_and(|t| (t - self.time).abs() < 1e-12 * t.max(1.0))
+        {
             self.time = self.end_time.unwrap_or(self.time);
         }
         self.steps += 1;
         let t_wrap = std::time::Instant::now();
         self.rewrap_if_outside();
-        self.timings.add("neighbours", t_wrap.elapsed().as_secs_f64());
+        self.timings
+            .add("neighbours", t_wrap.elapsed().as_secs_f64());
         let (fluid, time, bounds) = (&self.fluid, self.time, &self.bounds);
         self.timings
             .time("diagnostics", || check_state(fluid, time, bounds))?;
@@ -956,7 +978,8 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
         // reordering, if any, carries the rates along).
         self.refresh_neighbours();
         if self.has_walls {
-            self.wall_list.build_and_sort(&mut self.walls, &mut self.scratch);
+            self.wall_list
+                .build_and_sort(&mut self.walls, &mut self.scratch);
         }
         Ok(())
     }
@@ -971,7 +994,12 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
             (0.0, Vector::<D>::zeros(), 0.0, 0.0),
             |(sw, sv, sp, sr), j, _d, r| {
                 let wv = f.vol[j] * k.w(r);
-                (sw + wv, sv + f.v[j] * wv, sp + f.p[j] * wv, sr + f.rho[j] * wv)
+                (
+                    sw + wv,
+                    sv + f.v[j] * wv,
+                    sp + f.p[j] * wv,
+                    sr + f.rho[j] * wv,
+                )
             },
         );
         (sw > 0.0).then(|| Probe {
@@ -982,7 +1010,6 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
         })
     }
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -1031,17 +1058,15 @@ mod tests {
         let (a1, a2) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
         let u = tg_velocity(x);
         // (u.grad)u = -grad p / rho with p = -(cos 2a1 + cos 2a2) / 4.
-        let conv = Vector::<2>::new(
-            -PI * (2.0 * a1).sin(),
-            -PI * (2.0 * a2).sin(),
-        );
+        let conv = Vector::<2>::new(-PI * (2.0 * a1).sin(), -PI * (2.0 * a2).sin());
         u * b + conv
     }
 
     fn rates_error<K: KernelShape>(n: usize, opts: &[&str]) -> (f64, f64) {
         let nu = 0.01;
         let scene = taylor_green(n, 0.0, nu);
-        let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        let mut om =
+            OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
         let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
         let mut s = Wcsph::<K, 2>::with_options(&scene, o).unwrap();
         s.eval_rates(0.0).unwrap();
@@ -1059,10 +1084,15 @@ mod tests {
     fn taylor_green_rates_match_the_exact_acceleration() {
         // Exact to the kernel's truncation error: the pressure gradient and viscous term of
         // the initial field against b u + (u . grad) u, and a zero density rate (div u = 0).
-        let (e1, d1) = rates_error::<QuinticSpline>(40, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
-        let (e2, d2) = rates_error::<QuinticSpline>(80, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+        let (e1, d1) =
+            rates_error::<QuinticSpline>(40, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+        let (e2, d2) =
+            rates_error::<QuinticSpline>(80, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
         println!("accel rel err {e1:.3e} -> {e2:.3e}, drho {d1:.3e} -> {d2:.3e}");
-        assert!(e1 < 0.03 && e2 < e1 * 0.6, "acceleration error {e1} -> {e2}");
+        assert!(
+            e1 < 0.03 && e2 < e1 * 0.6,
+            "acceleration error {e1} -> {e2}"
+        );
         // On the symmetric lattice the discrete divergence of the field cancels pair by pair.
         assert!(d1 < 1e-12 && d2 < 1e-12, "density rate {d1} -> {d2}");
         let (e3, _) = rates_error::<WendlandC2>(40, &["delta=0.1"]);
@@ -1080,7 +1110,11 @@ mod tests {
         let scene = taylor_green(16, 0.0, 0.01);
         for opts in [
             vec!["shifting=on", "cleaning=on"],
-            vec!["integrator=predictor-corrector", "shifting=on", "shift_correct=on"],
+            vec![
+                "integrator=predictor-corrector",
+                "shifting=on",
+                "shift_correct=on",
+            ],
             vec!["integrator=rk2"],
         ] {
             let mut a = solver(&scene, &opts);
@@ -1101,7 +1135,11 @@ mod tests {
             }
             let _ = std::fs::remove_dir_all(dir);
             assert_eq!(a.time().to_bits(), b.time().to_bits(), "{opts:?}");
-            assert_eq!(a.fields().fluid, b.fields().fluid, "{opts:?}: states differ");
+            assert_eq!(
+                a.fields().fluid,
+                b.fields().fluid,
+                "{opts:?}: states differ"
+            );
         }
     }
 
@@ -1118,7 +1156,10 @@ mod tests {
         let msg = err.to_string();
         assert!(matches!(err, SolverError::BlowUp(_)), "{msg}");
         assert!(msg.contains("non-finite"), "{msg}");
-        assert!(msg.contains(&format!("id {id}")) || msg.contains("particle"), "{msg}");
+        assert!(
+            msg.contains(&format!("id {id}")) || msg.contains("particle"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -1132,12 +1173,21 @@ mod tests {
         assert!(!t.ran("walls"), "a scene without walls ran the wall pass");
         assert!(t.ran("rates") && t.ran("neighbours"));
         // Without gravity or free surface the diffusive term needs no gradient pass.
-        assert!(!t.ran("geometry"), "periodic shifting flow ran the geometry pass");
+        assert!(
+            !t.ran("geometry"),
+            "periodic shifting flow ran the geometry pass"
+        );
         let mut antuono = solver(&scene, &["delta_form=antuono"]);
         antuono.step().unwrap();
-        assert!(antuono.timings().ran("geometry"), "Antuono's term needs the gradient pass");
+        assert!(
+            antuono.timings().ran("geometry"),
+            "Antuono's term needs the gradient pass"
+        );
         for x in &s.fields().fluid.x {
-            assert!(x.iter().all(|&c| (0.0..1.0).contains(&c)), "{x:?} outside the period");
+            assert!(
+                x.iter().all(|&c| (0.0..1.0).contains(&c)),
+                "{x:?} outside the period"
+            );
         }
         // Probes answer before the first step and at the lattice they reproduce the field.
         // (Shepard smoothing of the peak: error O((k h)^2), 2% here.)
@@ -1150,7 +1200,13 @@ mod tests {
     #[test]
     fn options_reject_unknown_keys_and_bad_values() {
         let scene = taylor_green(8, 0.0, 0.01);
-        for bad in ["kernal=cubic-spline", "hdx=0.1", "cfl=2", "kernel=gauss", "alpha=-1"] {
+        for bad in [
+            "kernal=cubic-spline",
+            "hdx=0.1",
+            "cfl=2",
+            "kernel=gauss",
+            "alpha=-1",
+        ] {
             let mut om = OptionMap::parse(&[bad.to_string()]).unwrap();
             let e = crate::new_solver(&scene, &mut om).err().expect(bad);
             assert!(matches!(e, SolverError::Option(_)), "{bad}: {e}");
