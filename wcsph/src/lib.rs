@@ -11,6 +11,9 @@
 //!
 //! Build a solver with [`new_solver`]; options are listed in [`options::WcsphOptions`].
 
+// `!(x > 0.0)` is deliberate: it is true for NaN as well.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod options;
 pub mod solver;
 

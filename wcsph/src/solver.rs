@@ -773,46 +773,43 @@ impl<K: KernelShape, const D: usize> Integrable for Wcsph<K, D> {
     }
 
     fn kick(&mut self, dt: f64, from_stored: bool) {
-        let psi_k = self.fluid.scalar_index(PSI);
+        use rayon::prelude::*;
         let rates = &self.rates;
-        if from_stored {
-            let base = &self.stored;
-            for i in 0..rates.len() {
-                self.fluid.v[i] = base.v[i] + rates[i].a * dt;
-                self.fluid.rho[i] = base.rho[i] + rates[i].drho * dt;
-            }
-            if let Some(k) = psi_k {
-                for i in 0..rates.len() {
-                    self.fluid.scalars[k].1[i] = base.scalars[k].1[i] + rates[i].dpsi * dt;
-                }
-            }
-        } else {
-            for (i, r) in rates.iter().enumerate() {
-                self.fluid.v[i] += r.a * dt;
-                self.fluid.rho[i] += r.drho * dt;
-            }
-            if let Some(k) = psi_k {
-                for (i, r) in rates.iter().enumerate() {
-                    self.fluid.scalars[k].1[i] += r.dpsi * dt;
-                }
+        let stored = from_stored.then_some(&self.stored);
+        let f = &mut self.fluid;
+        f.v.par_iter_mut()
+            .zip(f.rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, (v, rho))| {
+                let (v0, rho0) = stored.map_or((*v, *rho), |s| (s.v[i], s.rho[i]));
+                *v = v0 + rates[i].a * dt;
+                *rho = rho0 + rates[i].drho * dt;
+            });
+        if let Some(k) = f.scalar_index(PSI) {
+            let psi = &mut f.scalars[k].1;
+            for (i, p) in psi.iter_mut().enumerate() {
+                let p0 = stored.map_or(*p, |s| s.scalars[k].1[i]);
+                *p = p0 + rates[i].dpsi * dt;
             }
         }
     }
 
     fn drift(&mut self, dt: f64, from_stored: bool) {
+        use rayon::prelude::*;
         let shifting = self.opts.shifting;
-        for i in 0..self.fluid.len() {
-            let base = if from_stored {
-                self.stored.x[i]
-            } else {
-                self.fluid.x[i]
-            };
-            let mut u = self.fluid.v[i];
-            if shifting {
-                u += self.rates[i].shift;
-            }
-            self.fluid.x[i] = base + u * dt;
-        }
+        let rates = &self.rates;
+        let stored = from_stored.then_some(&self.stored);
+        let f = &mut self.fluid;
+        f.x.par_iter_mut()
+            .zip(f.v.par_iter())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, (x, v))| {
+                let base = stored.map_or(*x, |s| s.x[i]);
+                let u = if shifting { v + rates[i].shift } else { *v };
+                *x = base + u * dt;
+            });
     }
 
     fn blend_with_stored(&mut self, a: f64) {
