@@ -477,11 +477,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let correct = SHIFT && self.opts.shift_correct;
         // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, with the anti-pairing weight
         // 1 + R (W / W(dx))^n, R = 0.2, n = 4; never faster than the reference speed.
-        let w_dx = k.w(h / self.opts.hdx);
+        let inv_w_dx = 1.0 / k.w(h / self.opts.hdx);
         let shift_scale = self.opts.shift_coeff * h * self.u_ref;
         let max_shift_speed = self.u_ref.max(1e-12);
         let shift_weight = |r: f64| {
-            let q = k.w(r) / w_dx;
+            let q = k.w(r) * inv_w_dx;
             let q2 = q * q;
             1.0 + 0.2 * q2 * q2
         };
