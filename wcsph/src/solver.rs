@@ -1209,4 +1209,91 @@ mod tests {
             assert!(matches!(e, SolverError::Option(_)), "{bad}: {e}");
         }
     }
+
+    /// A 3D water column at hydrostatic rest in a box open at the top.
+    fn column_3d(n: usize) -> Scene<3> {
+        use sph_core::geometry::{lattice_box, wall_layers_box};
+        let (rho0, g, depth) = (1000.0, 9.81, 0.5);
+        let dx = depth / n as f64;
+        let c0 = 10.0 * (g * depth).sqrt();
+        let eos = EquationOfState::tait(rho0, c0, 0.0);
+        let lo = Vector::<3>::zeros();
+        let hi = Vector::<3>::new(0.5, 0.5, depth);
+        let mut fluid = ParticleSet::new();
+        for x in lattice_box(lo, hi, dx) {
+            let p = rho0 * g * (depth - x[2]);
+            fluid.push(
+                x,
+                Vector::zeros(),
+                eos.density(p),
+                p,
+                eos.density(p) * dx.powi(3),
+            );
+        }
+        let layers = 4;
+        let mut walls = ParticleSet::new();
+        for x in wall_layers_box(
+            lo,
+            hi,
+            dx,
+            layers,
+            [[true, true], [true, true], [true, false]],
+        ) {
+            walls.push(x, Vector::zeros(), rho0, 0.0, rho0 * dx.powi(3));
+        }
+        let ext = layers as f64 * dx;
+        Scene {
+            name: "column-3d".into(),
+            domain_min: Vector::<3>::from_element(-ext),
+            domain_max: Vector::<3>::new(0.5 + ext, 0.5 + ext, 2.0 * depth),
+            dx,
+            rho0,
+            c0,
+            background_pressure: 0.0,
+            u_ref: (g * depth).sqrt(),
+            physics: Physics {
+                gravity: Some(Vector::<3>::new(0.0, 0.0, -g)),
+                walls: true,
+                free_surface: true,
+                ..Default::default()
+            },
+            fluid,
+            walls,
+            t_end: 1.0,
+        }
+    }
+
+    #[test]
+    fn three_dimensional_column_stays_at_rest() {
+        let scene = column_3d(8);
+        let mut om = OptionMap::default();
+        let mut s = crate::new_solver(&scene, &mut om).unwrap();
+        for _ in 0..150 {
+            s.step().unwrap();
+        }
+        let vmax = s
+            .fields()
+            .fluid
+            .v
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        let u_ref = (9.81f64 * 0.5).sqrt();
+        println!(
+            "3D column after {} steps (t = {:.4}): max |v| / sqrt(gH) = {:.2e}",
+            s.steps(),
+            s.time(),
+            vmax / u_ref
+        );
+        assert!(vmax < 0.02 * u_ref, "3D column moves: {vmax}");
+        assert!(s.timings().ran("walls") && s.timings().ran("geometry"));
+        // The pressure probe in the middle of the column reads the hydrostatic value.
+        let pr = s.probe(&Vector::<3>::new(0.25, 0.25, 0.25)).unwrap();
+        let exact = 1000.0 * 9.81 * 0.25;
+        assert!(
+            (pr.p - exact).abs() < 0.05 * exact,
+            "probe p {} vs {exact}",
+            pr.p
+        );
+    }
 }
