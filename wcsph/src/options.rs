@@ -32,6 +32,39 @@ impl std::fmt::Display for EosChoice {
     }
 }
 
+/// Which diffusive term in the continuity equation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DeltaForm {
+    /// Antuono et al. (2010): with the renormalised density gradients, consistent where the
+    /// density has a gradient at rest (gravity) and at free surfaces.
+    Antuono,
+    /// Molteni & Colagrossi (2009): the plain difference term, no gradient pass; for flows
+    /// without gravity or free surface.
+    Molteni,
+}
+
+impl std::str::FromStr for DeltaForm {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "antuono" => Ok(Self::Antuono),
+            "molteni" => Ok(Self::Molteni),
+            _ => Err(format!(
+                "unknown delta_form '{s}' (known: antuono, molteni)"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for DeltaForm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Antuono => "antuono",
+            Self::Molteni => "molteni",
+        })
+    }
+}
+
 /// Every WCSPH option in effect for a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct WcsphOptions {
@@ -41,6 +74,9 @@ pub struct WcsphOptions {
     pub hdx: f64,
     /// delta-SPH diffusion coefficient, 0 to switch off (`delta`).
     pub delta: f64,
+    /// Form of the diffusive term (`delta_form`; default Antuono where the scene has gravity
+    /// or a free surface, Molteni otherwise).
+    pub delta_form: DeltaForm,
     /// Monaghan artificial viscosity alpha, 0 to switch off (`alpha`).
     pub alpha: f64,
     /// Particle shifting (`shifting`).
@@ -50,6 +86,9 @@ pub struct WcsphOptions {
     pub shift_coeff: f64,
     /// Correct velocity and density for the shift by a Taylor step (`shift_correct`).
     pub shift_correct: bool,
+    /// Renormalised velocity divergence in the continuity equation (`div_correction`): exact
+    /// for linear fields where the kernel support is cut by a free surface.
+    pub div_correction: bool,
     /// Transport-velocity formulation (`tvf`, Adami et al. 2013).
     pub tvf: bool,
     /// Velocity-divergence cleaning (`cleaning`, Tricco & Price 2012).
@@ -71,16 +110,28 @@ pub struct WcsphOptions {
 impl WcsphOptions {
     /// Takes the WCSPH keys from `opts` (defaults depend on the scene: no artificial
     /// viscosity when the scene is viscous), rejecting unknown keys.
-    pub fn from_map<const D: usize>(opts: &mut OptionMap, scene: &Scene<D>) -> Result<Self, SolverError> {
+    pub fn from_map<const D: usize>(
+        opts: &mut OptionMap,
+        scene: &Scene<D>,
+    ) -> Result<Self, SolverError> {
         let viscous = scene.physics.viscosity.is_some_and(|nu| nu > 0.0);
         let o = Self {
             kernel: opts.take("kernel", KernelChoice::WendlandC2)?,
-            hdx: opts.take("hdx", 1.3)?,
+            hdx: opts.take("hdx", 1.5)?,
             delta: opts.take("delta", 0.1)?,
+            delta_form: opts.take(
+                "delta_form",
+                if scene.physics.gravity.is_some() || scene.physics.free_surface {
+                    DeltaForm::Antuono
+                } else {
+                    DeltaForm::Molteni
+                },
+            )?,
             alpha: opts.take("alpha", if viscous { 0.0 } else { 0.02 })?,
             shifting: opts.take("shifting", false)?,
             shift_coeff: opts.take("shift_coeff", 4.0)?,
             shift_correct: opts.take("shift_correct", false)?,
+            div_correction: opts.take("div_correction", false)?,
             tvf: opts.take("tvf", false)?,
             cleaning: opts.take("cleaning", false)?,
             cleaning_sigma: opts.take("cleaning_sigma", 1.0)?,

@@ -6,7 +6,7 @@
 //! detection, shifting), `rates` (continuity + delta term, pressure, viscosities, cleaning),
 //! `integrate`, `diagnostics` (blow-up checks).
 
-use crate::options::{EosChoice, WcsphOptions};
+use crate::options::{DeltaForm, EosChoice, WcsphOptions};
 use nalgebra::SMatrix;
 use sph_core::boundary::{extrapolate_wall_state, WallSlip, WallState};
 use sph_core::diagnostics::{check_state, BlowUp, BlowUpBounds};
@@ -23,29 +23,29 @@ use sph_core::{
 
 type Mat<const D: usize> = SMatrix<f64, D, D>;
 
-/// Per-particle output of the geometry pass.
+/// Per-particle output of the geometry pass (renormalisation-based quantities).
 #[derive(Clone, Copy, Debug)]
 struct Geometry<const D: usize> {
-    /// Renormalised density gradient (delta-SPH).
+    /// Renormalised density gradient (delta-SPH of Antuono et al.; shift correction).
     grad_rho: Vector<D>,
-    /// Shifting velocity (displacement per unit time).
-    shift: Vector<D>,
-    /// Rate corrections for the shift, `(u_s . grad) v` and `u_s . grad rho`: the particle
-    /// moves with `v + u_s`, so its values change at the convective rate of the shift.
-    shift_dv: Vector<D>,
-    shift_drho: f64,
+    /// Renormalised velocity gradient, `G_ab = d v_a / d x_b` (shift correction).
+    grad_v: Mat<D>,
     /// Smallest eigenvalue of the moment matrix (1 inside, below 0.55 on a free surface).
     lambda: f64,
+    /// Outward unit normal where the kernel support is cut (zero inside).
+    normal: Vector<D>,
+    /// Inverse moment matrix over fluid and wall neighbours (velocity-divergence correction).
+    l_all: Mat<D>,
 }
 
 impl<const D: usize> Default for Geometry<D> {
     fn default() -> Self {
         Self {
             grad_rho: Vector::zeros(),
-            shift: Vector::zeros(),
-            shift_dv: Vector::zeros(),
-            shift_drho: 0.0,
+            grad_v: Mat::zeros(),
             lambda: 1.0,
+            normal: Vector::zeros(),
+            l_all: Mat::identity(),
         }
     }
 }
@@ -56,6 +56,8 @@ struct Rates<const D: usize> {
     a: Vector<D>,
     drho: f64,
     dpsi: f64,
+    /// Shifting velocity: the particle moves with `v + shift`.
+    shift: Vector<D>,
 }
 
 impl<const D: usize> Default for Rates<D> {
@@ -64,22 +66,23 @@ impl<const D: usize> Default for Rates<D> {
             a: Vector::zeros(),
             drho: 0.0,
             dpsi: 0.0,
+            shift: Vector::zeros(),
         }
     }
 }
 
-/// The state of a fluid particle as its neighbours read it.
+/// The state of a fluid particle as its neighbours read it, in one cache line (2D).
 #[derive(Clone, Copy, Debug)]
 #[repr(align(64))]
 struct PairState<const D: usize> {
     v: Vector<D>,
     rho: f64,
-    m: f64,
     vol: f64,
     /// p / rho^2.
     po: f64,
     inv_rho: f64,
-    c: f64,
+    /// Renormalised density gradient (zero unless the geometry pass computes it).
+    grad_rho: Vector<D>,
 }
 
 impl<const D: usize> Default for PairState<D> {
@@ -87,11 +90,10 @@ impl<const D: usize> Default for PairState<D> {
         Self {
             v: Vector::zeros(),
             rho: 1.0,
-            m: 0.0,
             vol: 0.0,
             po: 0.0,
             inv_rho: 1.0,
-            c: 0.0,
+            grad_rho: Vector::zeros(),
         }
     }
 }
@@ -230,7 +232,25 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             };
             s.walls.len()
         ];
+        // Index the fluid now, so that probes answer before the first step.
+        s.refresh_neighbours();
         Ok(s)
+    }
+
+    /// Wraps positions that left the period on a periodic axis and re-indexes, so that the
+    /// state seen between steps (fields, probes) lies in the domain.
+    fn rewrap_if_outside(&mut self) {
+        let spec = self.fluid_list.spec();
+        let (lo, len, per) = (spec.origin(), spec.length(), spec.periodic());
+        let outside = self
+            .fluid
+            .x
+            .iter()
+            .any(|x| (0..D).any(|a| per[a] && (x[a] < lo[a] || x[a] >= lo[a] + len[a])));
+        if outside {
+            self.skin = SkinTracker::new(self.skin.skin());
+            self.refresh_neighbours();
+        }
     }
 
     /// The options in effect.
@@ -240,12 +260,9 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
 
     /// Whether the geometry pass is needed.
     fn needs_geometry(&self) -> bool {
-        self.opts.delta > 0.0 || self.opts.shifting
-    }
-
-    /// Clears the geometry outputs that the rates read, when the geometry pass does not run.
-    fn clear_geometry(&mut self) {
-        self.geometry.fill(Geometry::default());
+        self.needs_grad_rho()
+            || self.opts.div_correction
+            || (self.opts.shifting && self.free_surface)
     }
 
     /// Wraps periodic positions and rebuilds the fluid cell list when the skin requires it,
@@ -292,11 +309,10 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 *ps = PairState {
                     v: *v,
                     rho: *rho,
-                    m: *m,
                     vol: *vol,
                     po: *p * ir * ir,
                     inv_rho: ir,
-                    c: eos.sound_speed(*rho),
+                    grad_rho: Vector::zeros(),
                 };
             });
     }
@@ -319,27 +335,20 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         }
     }
 
-    /// Renormalised density gradient, free-surface indicator and shifting velocity, from one
-    /// sweep over the neighbours.
+    /// Renormalised density and velocity gradients, free-surface indicator and normal, and
+    /// the inverse moment matrix, from one sweep over the neighbours; each only when needed.
     fn geometry_pass(&mut self) {
         let k = &self.kernel;
-        let h = k.h;
         let support = k.support();
         let f = &self.fluid;
         let ps = &self.pair;
         let w = &self.walls;
         let (fl, wl) = (&self.fluid_list, &self.wall_list);
         let has_walls = self.has_walls;
-        let shifting = self.opts.shifting;
-        let correct = shifting && self.opts.shift_correct;
-        let need_grad_rho = self.opts.delta > 0.0 || correct;
+        let need_grad_rho = self.needs_grad_rho();
+        let need_grad_v = self.opts.shifting && self.opts.shift_correct;
+        let div_correction = self.opts.div_correction;
         let free_surface = self.free_surface;
-        // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, with the anti-pairing weight
-        // 1 + R (W / W(dx))^n, R = 0.2, n = 4.
-        let w_dx = k.w(h / self.opts.hdx);
-        let shift_scale = self.opts.shift_coeff * h * self.u_ref;
-        // A shift never moves a particle faster than the flow's reference speed.
-        let max_shift_speed = self.u_ref.max(1e-12);
         par_gather(&mut self.geometry, |i, out| {
             let xi = f.x[i];
             let (rho_i, v_i) = (f.rho[i], f.v[i]);
@@ -360,14 +369,8 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 } else {
                     g
                 };
-                let c = if shifting {
-                    let q = k.w(r) / w_dx;
-                    let q2 = q * q;
-                    c + grad * (vol * (1.0 + 0.2 * q2 * q2))
-                } else {
-                    c
-                };
-                let gv = if correct {
+                let c = if free_surface { c + grad * vol } else { c };
+                let gv = if need_grad_v {
                     gv + ((v_j - v_i) * vol) * grad.transpose()
                 } else {
                     gv
@@ -388,56 +391,56 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 (m_f, c)
             };
             let l_f = m_f.try_inverse();
-            let grad_rho = if need_grad_rho {
-                l_f.map_or(g, |l| l * g)
-            } else {
-                Vector::zeros()
-            };
-            let lambda = if free_surface {
-                min_eigenvalue(&m_all)
-            } else {
-                1.0
-            };
-            let mut shift = Vector::<D>::zeros();
-            if shifting && lambda > 0.2 {
-                shift = -c * shift_scale;
-                if free_surface && lambda < LAMBDA_NEAR {
-                    // Near a free surface only the tangential part is kept; the normal is the
-                    // outward direction of decreasing kernel sum.
-                    let gc = m_all.try_inverse().map_or(c, |l| l * c);
-                    let nn = gc.norm();
-                    if nn > 0.0 {
-                        let n = -gc / nn;
-                        shift -= n * n.dot(&shift);
-                    }
-                    if lambda < LAMBDA_SURFACE {
-                        shift *= 0.5;
-                    }
-                }
-                let s = shift.norm();
-                if s > max_shift_speed {
-                    shift *= max_shift_speed / s;
+            let l_all = m_all.try_inverse();
+            let mut geo = Geometry::default();
+            if need_grad_rho {
+                geo.grad_rho = l_f.map_or(g, |l| l * g);
+            }
+            if need_grad_v {
+                geo.grad_v = l_f.map_or(gv, |l| gv * l.transpose());
+            }
+            if free_surface {
+                geo.lambda = min_eigenvalue(&m_all);
+                // Outward: the kernel sum decreases across the surface.
+                let gc = l_all.map_or(c, |l| l * c);
+                let nn = gc.norm();
+                if geo.lambda < LAMBDA_NEAR && nn > 0.0 {
+                    geo.normal = -gc / nn;
                 }
             }
-            let (shift_dv, shift_drho) = if correct {
-                let grad_v = l_f.map_or(gv, |l| gv * l.transpose());
-                (grad_v * shift, shift.dot(&grad_rho))
-            } else {
-                (Vector::zeros(), 0.0)
-            };
-            *out = Geometry {
-                grad_rho,
-                shift,
-                shift_dv,
-                shift_drho,
-                lambda,
-            };
+            if div_correction {
+                geo.l_all = l_all.unwrap_or_else(Mat::identity);
+            }
+            *out = geo;
         });
+        if need_grad_rho {
+            for (p, g) in self.pair.iter_mut().zip(&self.geometry) {
+                p.grad_rho = g.grad_rho;
+            }
+        }
+    }
+
+    /// Whether the renormalised density gradient is needed (Antuono's delta term, or the
+    /// shift correction).
+    fn needs_grad_rho(&self) -> bool {
+        (self.opts.delta > 0.0 && self.opts.delta_form == DeltaForm::Antuono)
+            || (self.opts.shifting && self.opts.shift_correct)
     }
 
     /// Continuity with the delta term, pressure gradient, artificial and laminar viscosity,
     /// body forces, wall interactions and divergence cleaning.
     fn rates_pass(&mut self) {
+        // The shifting sum and the full velocity-gradient matrix are accumulated only in the
+        // variants that need them, so that the others keep their sums in registers.
+        match (self.opts.shifting, self.opts.div_correction) {
+            (false, false) => self.rates_impl::<false, false>(),
+            (true, false) => self.rates_impl::<true, false>(),
+            (false, true) => self.rates_impl::<false, true>(),
+            (true, true) => self.rates_impl::<true, true>(),
+        }
+    }
+
+    fn rates_impl<const SHIFT: bool, const DIVC: bool>(&mut self) {
         let k = &self.kernel;
         let h = k.h;
         let support = k.support();
@@ -469,6 +472,19 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let ch2 = c0 * c0;
         let sigma = self.opts.cleaning_sigma;
         let ps = &self.pair;
+        let eos = self.eos;
+        let free_surface = self.free_surface;
+        let correct = SHIFT && self.opts.shift_correct;
+        // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, with the anti-pairing weight
+        // 1 + R (W / W(dx))^n, R = 0.2, n = 4; never faster than the reference speed.
+        let inv_w_dx = 1.0 / k.w(h / self.opts.hdx);
+        let shift_scale = self.opts.shift_coeff * h * self.u_ref;
+        let max_shift_speed = self.u_ref.max(1e-12);
+        let shift_weight = |r: f64| {
+            let q = k.w(r) * inv_w_dx;
+            let q2 = q * q;
+            1.0 + 0.2 * q2 * q2
+        };
         par_gather(&mut self.rates, |i, out| {
             let xi = f.x[i];
             let PairState {
@@ -476,22 +492,34 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 rho: rho_i,
                 po: po_i,
                 inv_rho: ir_i,
-                c: c_i,
+                grad_rho: gr_i,
                 ..
             } = ps[i];
+            let c_i = eos.sound_speed(rho_i);
             let psi_i = psi.map_or(0.0, |s| s[i] * ir_i * ir_i);
-            let gr_i = geo[i].grad_rho;
-            // (acceleration, div-v sum, delta sum, psi rate)
-            type Acc<const D: usize> = (Vector<D>, f64, f64, f64);
-            let zero: Acc<D> = (Vector::zeros(), 0.0, 0.0, 0.0);
-            let (mut a, div, dsum, dpsi) =
-                fl.fold_neighbours(&xi, &f.x, support, zero, |(a, div, dsum, dpsi), j, d, r| {
+            // (acceleration, raw velocity gradient sum V (v_j - v_i) grad^T (DIVC) or its
+            // trace, delta sum, psi rate, shifting sum (SHIFT))
+            type Acc<const D: usize> = (Vector<D>, Mat<D>, f64, f64, f64, Vector<D>);
+            let zero: Acc<D> = (
+                Vector::zeros(),
+                Mat::zeros(),
+                0.0,
+                0.0,
+                0.0,
+                Vector::zeros(),
+            );
+            let (mut a, mut gv, mut tr, dsum, dpsi, mut csum) = fl.fold_neighbours(
+                &xi,
+                &f.x,
+                support,
+                zero,
+                |(a, gv, tr, dsum, dpsi, csum), j, d, r| {
                     let fr = k.f_ij(r);
                     let grad = d * fr;
                     let q = &ps[j];
-                    let (m_j, vol_j) = (q.m, q.vol);
+                    let vol_j = q.vol;
+                    let m_j = vol_j * q.rho;
                     let vij = vi - q.v;
-                    let vdotg = vij.dot(&grad);
                     let r2 = r * r;
                     let inv_r2 = 1.0 / (r2 + eta2);
                     let mut coef = -m_j * (po_i + q.po);
@@ -499,7 +527,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                         let vr = vij.dot(&d);
                         if vr < 0.0 {
                             let mu = h * vr / (r2 + eta2_av);
-                            let c_bar = 0.5 * (c_i + q.c);
+                            let c_bar = 0.5 * (c_i + eos.sound_speed(q.rho));
                             coef += m_j * alpha * c_bar * mu * 2.0 / (rho_i + q.rho);
                         }
                     }
@@ -508,8 +536,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                         a += vij * (m_j * nu * (ir_i + q.inv_rho) * fr * r2 * inv_r2);
                     }
                     let dsum = if delta {
-                        let psi_ij = -d * (2.0 * (q.rho - rho_i) * inv_r2)
-                            - (gr_i + geo[j].grad_rho);
+                        let psi_ij = -d * (2.0 * (q.rho - rho_i) * inv_r2) - (gr_i + q.grad_rho);
                         dsum + vol_j * psi_ij.dot(&grad)
                     } else {
                         dsum
@@ -517,55 +544,112 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                     let dpsi = if let Some(ps) = psi {
                         let ir_j = q.inv_rho;
                         a -= grad * (m_j * (psi_i + ps[j] * ir_j * ir_j));
-                        dpsi + ch2 * m_j * vdotg
+                        dpsi + ch2 * m_j * vij.dot(&grad)
                     } else {
                         dpsi
                     };
-                    (a, div + vol_j * vdotg, dsum, dpsi)
-                });
-            let mut div = div;
+                    let csum = if SHIFT {
+                        csum + grad * (vol_j * shift_weight(r))
+                    } else {
+                        csum
+                    };
+                    let (gv, tr) = if DIVC {
+                        (gv - (vij * vol_j) * grad.transpose(), tr)
+                    } else {
+                        (gv, tr - vol_j * vij.dot(&grad))
+                    };
+                    (a, gv, tr, dsum, dpsi, csum)
+                },
+            );
             if has_walls {
-                let (aw, divw) = wl.fold_neighbours(
+                let (aw, gvw, trw, cw) = wl.fold_neighbours(
                     &xi,
                     &w.x,
                     support,
-                    (Vector::<D>::zeros(), 0.0),
-                    |(a, div), j, d, r| {
+                    (
+                        Vector::<D>::zeros(),
+                        Mat::<D>::zeros(),
+                        0.0,
+                        Vector::<D>::zeros(),
+                    ),
+                    |(a, gv, tr, csum), j, d, r| {
                         let fr = k.f_ij(r);
                         let grad = d * fr;
                         let st = &ws[j];
                         let rho_w = st.rho;
                         let vol_w = w.vol[j];
                         let m_w = rho_w * vol_w;
+                        let r2 = r * r;
                         let mut coef = -m_w * (po_i + st.p / (rho_w * rho_w));
-                        let _ = ir_i;
                         let v_rel = vi - st.v_visc;
                         let vr = v_rel.dot(&d);
                         if alpha > 0.0 && vr < 0.0 {
-                            let mu = h * vr / (r * r + eta2_av);
+                            let mu = h * vr / (r2 + eta2_av);
                             coef += m_w * alpha * c0 * mu / (0.5 * (rho_i + rho_w));
                         }
                         let mut a = a + grad * coef;
                         if viscous && !free_slip {
-                            let s = m_w * nu * (rho_i + rho_w) / (rho_i * rho_w) * fr * r * r
-                                / (r * r + eta2);
-                            a += v_rel * s;
+                            a += v_rel * (m_w * nu * (ir_i + 1.0 / rho_w) * fr * r2 / (r2 + eta2));
                         }
-                        (a, div + vol_w * (vi - w.v[j]).dot(&grad))
+                        let csum = if SHIFT {
+                            csum + grad * (vol_w * shift_weight(r))
+                        } else {
+                            csum
+                        };
+                        let vw = (vi - w.v[j]) * vol_w;
+                        let (gv, tr) = if DIVC {
+                            (gv - vw * grad.transpose(), tr)
+                        } else {
+                            (gv, tr - vw.dot(&grad))
+                        };
+                        (a, gv, tr, csum)
                     },
                 );
                 a += aw;
-                div += divw;
+                gv += gvw;
+                tr += trw;
+                csum += cw;
             }
             if let Some(g) = accel {
                 a += g;
             }
-            let psi_raw = psi.map_or(0.0, |s| s[i]);
             let gi = &geo[i];
+            // -div v: plain trace of the raw gradient, or with the renormalisation L (exact
+            // for linear fields, also where the support is cut by a free surface).
+            let neg_div = if DIVC {
+                -gi.l_all.component_mul(&gv).sum()
+            } else {
+                -tr
+            };
+            let mut drho = rho_i * neg_div + delta_coef * dsum;
+            let mut shift = Vector::<D>::zeros();
+            if SHIFT && gi.lambda > 0.2 {
+                shift = -csum * shift_scale;
+                if free_surface && gi.lambda < LAMBDA_NEAR {
+                    // Near a free surface only the tangential part is kept.
+                    let n = gi.normal;
+                    shift -= n * n.dot(&shift);
+                    if gi.lambda < LAMBDA_SURFACE {
+                        shift *= 0.5;
+                    }
+                }
+                let s = shift.norm();
+                if s > max_shift_speed {
+                    shift *= max_shift_speed / s;
+                }
+                if correct {
+                    // The particle moves with v + u_s: its values change at the convective
+                    // rate of the shift.
+                    a += gi.grad_v * shift;
+                    drho += shift.dot(&gr_i);
+                }
+            }
+            let psi_raw = psi.map_or(0.0, |s| s[i]);
             *out = Rates {
-                a: a + gi.shift_dv,
-                drho: rho_i * div + delta_coef * dsum + gi.shift_drho,
+                a,
+                drho,
                 dpsi: dpsi - sigma * c0 * psi_raw / h,
+                shift,
             };
         });
     }
@@ -579,7 +663,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             .zip(&self.rates)
             .zip(&self.fluid.rho)
             .fold((0.0f64, 0.0f64, 0.0f64), |(v, a, r), ((vi, ri), rho)| {
-                (v.max(vi.norm_squared()), a.max(ri.a.norm_squared()), r.max(*rho))
+                (
+                    v.max(vi.norm_squared()),
+                    a.max(ri.a.norm_squared()),
+                    r.max(*rho),
+                )
             });
         let c = self.eos.sound_speed(rhomax).max(self.c0);
         let (mut dt, limit) = self
@@ -685,47 +773,43 @@ impl<K: KernelShape, const D: usize> Integrable for Wcsph<K, D> {
     }
 
     fn kick(&mut self, dt: f64, from_stored: bool) {
-        let psi_k = self.fluid.scalar_index(PSI);
+        use rayon::prelude::*;
         let rates = &self.rates;
-        if from_stored {
-            let base = &self.stored;
-            for i in 0..rates.len() {
-                self.fluid.v[i] = base.v[i] + rates[i].a * dt;
-                self.fluid.rho[i] = base.rho[i] + rates[i].drho * dt;
-            }
-            if let Some(k) = psi_k {
-                for i in 0..rates.len() {
-                    self.fluid.scalars[k].1[i] = base.scalars[k].1[i] + rates[i].dpsi * dt;
-                }
-            }
-        } else {
-            for (i, r) in rates.iter().enumerate() {
-                self.fluid.v[i] += r.a * dt;
-                self.fluid.rho[i] += r.drho * dt;
-            }
-            if let Some(k) = psi_k {
-                for (i, r) in rates.iter().enumerate() {
-                    self.fluid.scalars[k].1[i] += r.dpsi * dt;
-                }
+        let stored = from_stored.then_some(&self.stored);
+        let f = &mut self.fluid;
+        f.v.par_iter_mut()
+            .zip(f.rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, (v, rho))| {
+                let (v0, rho0) = stored.map_or((*v, *rho), |s| (s.v[i], s.rho[i]));
+                *v = v0 + rates[i].a * dt;
+                *rho = rho0 + rates[i].drho * dt;
+            });
+        if let Some(k) = f.scalar_index(PSI) {
+            let psi = &mut f.scalars[k].1;
+            for (i, p) in psi.iter_mut().enumerate() {
+                let p0 = stored.map_or(*p, |s| s.scalars[k].1[i]);
+                *p = p0 + rates[i].dpsi * dt;
             }
         }
     }
 
     fn drift(&mut self, dt: f64, from_stored: bool) {
-        let geo = &self.geometry;
+        use rayon::prelude::*;
         let shifting = self.opts.shifting;
-        for i in 0..self.fluid.len() {
-            let base = if from_stored {
-                self.stored.x[i]
-            } else {
-                self.fluid.x[i]
-            };
-            let mut u = self.fluid.v[i];
-            if shifting {
-                u += geo[i].shift;
-            }
-            self.fluid.x[i] = base + u * dt;
-        }
+        let rates = &self.rates;
+        let stored = from_stored.then_some(&self.stored);
+        let f = &mut self.fluid;
+        f.x.par_iter_mut()
+            .zip(f.v.par_iter())
+            .enumerate()
+            .with_min_len(4096)
+            .for_each(|(i, (x, v))| {
+                let base = stored.map_or(*x, |s| s.x[i]);
+                let u = if shifting { v + rates[i].shift } else { *v };
+                *x = base + u * dt;
+            });
     }
 
     fn blend_with_stored(&mut self, a: f64) {
@@ -769,10 +853,17 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
             .add("integrate", (t0.elapsed().as_secs_f64() - passes).max(0.0));
         self.dt = dt;
         self.time += dt;
-        if self.end_time.is_some_and(|t| (t - self.time).abs() < 1e-12 * t.max(1.0)) {
+        if self
+            .end_time
+            .is_some_and(|t| (t - self.time).abs() < 1e-12 * t.max(1.0))
+        {
             self.time = self.end_time.unwrap_or(self.time);
         }
         self.steps += 1;
+        let t_wrap = std::time::Instant::now();
+        self.rewrap_if_outside();
+        self.timings
+            .add("neighbours", t_wrap.elapsed().as_secs_f64());
         let (fluid, time, bounds) = (&self.fluid, self.time, &self.bounds);
         self.timings
             .time("diagnostics", || check_state(fluid, time, bounds))?;
@@ -821,7 +912,7 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
         let mut shift = Vec::with_capacity(n * D);
         for i in 0..n {
             a.extend(self.rates[i].a.iter());
-            shift.extend(self.geometry[i].shift.iter());
+            shift.extend(self.rates[i].shift.iter());
         }
         Checkpoint {
             time: self.time,
@@ -838,13 +929,6 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
                 ("drho".into(), self.rates.iter().map(|r| r.drho).collect()),
                 ("dpsi".into(), self.rates.iter().map(|r| r.dpsi).collect()),
                 ("shift".into(), shift),
-                (
-                    "grad_rho".into(),
-                    self.geometry
-                        .iter()
-                        .flat_map(|g| g.grad_rho.iter().copied().collect::<Vec<_>>())
-                        .collect(),
-                ),
             ],
         }
     }
@@ -860,12 +944,11 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
                 .filter(|a| a.len() == len)
                 .ok_or_else(|| bad(name))
         };
-        let (a, drho, dpsi, shift, grad_rho) = (
+        let (a, drho, dpsi, shift) = (
             get("a", n * D)?,
             get("drho", n)?,
             get("dpsi", n)?,
             get("shift", n * D)?,
-            get("grad_rho", n * D)?,
         );
         self.fluid = cp.fluid.clone();
         self.walls = cp.walls.clone();
@@ -880,22 +963,20 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
                 a: vec_at(a, i),
                 drho: drho[i],
                 dpsi: dpsi[i],
-            })
-            .collect();
-        self.geometry = (0..n)
-            .map(|i| Geometry {
-                grad_rho: vec_at(grad_rho, i),
                 shift: vec_at(shift, i),
-                ..Geometry::default()
             })
             .collect();
+        // Geometry is recomputed by every evaluation before it is read.
+        self.geometry = vec![Geometry::default(); n];
+        self.pair = vec![PairState::default(); n];
         self.stored = ParticleSet::new();
         self.skin = SkinTracker::new(self.skin.skin());
         // The saved fluid is in the cell order of its last evaluation; re-index it (a
         // reordering, if any, carries the rates along).
         self.refresh_neighbours();
         if self.has_walls {
-            self.wall_list.build_and_sort(&mut self.walls, &mut self.scratch);
+            self.wall_list
+                .build_and_sort(&mut self.walls, &mut self.scratch);
         }
         Ok(())
     }
@@ -910,7 +991,12 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
             (0.0, Vector::<D>::zeros(), 0.0, 0.0),
             |(sw, sv, sp, sr), j, _d, r| {
                 let wv = f.vol[j] * k.w(r);
-                (sw + wv, sv + f.v[j] * wv, sp + f.p[j] * wv, sr + f.rho[j] * wv)
+                (
+                    sw + wv,
+                    sv + f.v[j] * wv,
+                    sp + f.p[j] * wv,
+                    sr + f.rho[j] * wv,
+                )
             },
         );
         (sw > 0.0).then(|| Probe {
@@ -921,7 +1007,6 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
         })
     }
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -970,17 +1055,15 @@ mod tests {
         let (a1, a2) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
         let u = tg_velocity(x);
         // (u.grad)u = -grad p / rho with p = -(cos 2a1 + cos 2a2) / 4.
-        let conv = Vector::<2>::new(
-            -PI * (2.0 * a1).sin(),
-            -PI * (2.0 * a2).sin(),
-        );
+        let conv = Vector::<2>::new(-PI * (2.0 * a1).sin(), -PI * (2.0 * a2).sin());
         u * b + conv
     }
 
     fn rates_error<K: KernelShape>(n: usize, opts: &[&str]) -> (f64, f64) {
         let nu = 0.01;
         let scene = taylor_green(n, 0.0, nu);
-        let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        let mut om =
+            OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
         let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
         let mut s = Wcsph::<K, 2>::with_options(&scene, o).unwrap();
         s.eval_rates(0.0).unwrap();
@@ -998,12 +1081,219 @@ mod tests {
     fn taylor_green_rates_match_the_exact_acceleration() {
         // Exact to the kernel's truncation error: the pressure gradient and viscous term of
         // the initial field against b u + (u . grad) u, and a zero density rate (div u = 0).
-        let (e1, d1) = rates_error::<QuinticSpline>(40, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
-        let (e2, d2) = rates_error::<QuinticSpline>(80, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+        let (e1, d1) =
+            rates_error::<QuinticSpline>(40, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+        let (e2, d2) =
+            rates_error::<QuinticSpline>(80, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
         println!("accel rel err {e1:.3e} -> {e2:.3e}, drho {d1:.3e} -> {d2:.3e}");
-        assert!(e1 < 0.03 && e2 < e1 * 0.6, "acceleration error {e1} -> {e2}");
-        assert!(d1 < 1e-2 && d2 < d1, "density rate {d1} -> {d2}");
+        assert!(
+            e1 < 0.03 && e2 < e1 * 0.6,
+            "acceleration error {e1} -> {e2}"
+        );
+        // On the symmetric lattice the discrete divergence of the field cancels pair by pair.
+        assert!(d1 < 1e-12 && d2 < 1e-12, "density rate {d1} -> {d2}");
         let (e3, _) = rates_error::<WendlandC2>(40, &["delta=0.1"]);
         assert!(e3 < 0.05, "wendland acceleration error {e3}");
+    }
+
+    fn solver(scene: &Scene<2>, opts: &[&str]) -> Box<dyn Solver<2> + Send> {
+        let mut om =
+            OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        crate::new_solver(scene, &mut om).unwrap()
+    }
+
+    #[test]
+    fn checkpoint_restart_is_bit_for_bit() {
+        let scene = taylor_green(16, 0.0, 0.01);
+        for opts in [
+            vec!["shifting=on", "cleaning=on"],
+            vec![
+                "integrator=predictor-corrector",
+                "shifting=on",
+                "shift_correct=on",
+            ],
+            vec!["integrator=rk2"],
+        ] {
+            let mut a = solver(&scene, &opts);
+            for _ in 0..15 {
+                a.step().unwrap();
+            }
+            let cp = a.checkpoint();
+            let dir = std::env::temp_dir().join(format!("wcsph-ckpt-{}", std::process::id()));
+            let path = dir.join("state.ckpt");
+            cp.write(&path).unwrap();
+            for _ in 0..15 {
+                a.step().unwrap();
+            }
+            let mut b = solver(&scene, &opts);
+            b.restore(&Checkpoint::read(&path).unwrap()).unwrap();
+            for _ in 0..15 {
+                b.step().unwrap();
+            }
+            let _ = std::fs::remove_dir_all(dir);
+            assert_eq!(a.time().to_bits(), b.time().to_bits(), "{opts:?}");
+            assert_eq!(
+                a.fields().fluid,
+                b.fields().fluid,
+                "{opts:?}: states differ"
+            );
+        }
+    }
+
+    #[test]
+    fn a_nan_is_a_blow_up_error_naming_the_particle() {
+        let scene = taylor_green(12, 0.0, 0.01);
+        let mut s = solver(&scene, &[]);
+        s.step().unwrap();
+        let mut cp = s.checkpoint();
+        let id = cp.fluid.id[7];
+        cp.fluid.v[7][1] = f64::NAN;
+        s.restore(&cp).unwrap();
+        let err = s.step().unwrap_err();
+        let msg = err.to_string();
+        assert!(matches!(err, SolverError::BlowUp(_)), "{msg}");
+        assert!(msg.contains("non-finite"), "{msg}");
+        assert!(
+            msg.contains(&format!("id {id}")) || msg.contains("particle"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn periodic_scene_runs_no_wall_pass_and_stays_in_the_period() {
+        let scene = taylor_green(16, 0.0, 0.01);
+        let mut s = solver(&scene, &["shifting=on"]);
+        for _ in 0..40 {
+            s.step().unwrap();
+        }
+        let t = s.timings();
+        assert!(!t.ran("walls"), "a scene without walls ran the wall pass");
+        assert!(t.ran("rates") && t.ran("neighbours"));
+        // Without gravity or free surface the diffusive term needs no gradient pass.
+        assert!(
+            !t.ran("geometry"),
+            "periodic shifting flow ran the geometry pass"
+        );
+        let mut antuono = solver(&scene, &["delta_form=antuono"]);
+        antuono.step().unwrap();
+        assert!(
+            antuono.timings().ran("geometry"),
+            "Antuono's term needs the gradient pass"
+        );
+        for x in &s.fields().fluid.x {
+            assert!(
+                x.iter().all(|&c| (0.0..1.0).contains(&c)),
+                "{x:?} outside the period"
+            );
+        }
+        // Probes answer before the first step and at the lattice they reproduce the field.
+        // (Shepard smoothing of the peak: error O((k h)^2), 2% here.)
+        let fresh = solver(&taylor_green(40, 0.0, 0.01), &[]);
+        let pr = fresh.probe(&Vector::<2>::new(0.25, 0.5)).unwrap();
+        let ex = tg_velocity(&Vector::<2>::new(0.25, 0.5));
+        assert!((pr.v - ex).norm() < 0.03, "probe {:?} vs {ex:?}", pr.v);
+    }
+
+    #[test]
+    fn options_reject_unknown_keys_and_bad_values() {
+        let scene = taylor_green(8, 0.0, 0.01);
+        for bad in [
+            "kernal=cubic-spline",
+            "hdx=0.1",
+            "cfl=2",
+            "kernel=gauss",
+            "alpha=-1",
+        ] {
+            let mut om = OptionMap::parse(&[bad.to_string()]).unwrap();
+            let e = crate::new_solver(&scene, &mut om).err().expect(bad);
+            assert!(matches!(e, SolverError::Option(_)), "{bad}: {e}");
+        }
+    }
+
+    /// A 3D water column at hydrostatic rest in a box open at the top.
+    fn column_3d(n: usize) -> Scene<3> {
+        use sph_core::geometry::{lattice_box, wall_layers_box};
+        let (rho0, g, depth) = (1000.0, 9.81, 0.5);
+        let dx = depth / n as f64;
+        let c0 = 10.0 * (g * depth).sqrt();
+        let eos = EquationOfState::tait(rho0, c0, 0.0);
+        let lo = Vector::<3>::zeros();
+        let hi = Vector::<3>::new(0.5, 0.5, depth);
+        let mut fluid = ParticleSet::new();
+        for x in lattice_box(lo, hi, dx) {
+            let p = rho0 * g * (depth - x[2]);
+            fluid.push(
+                x,
+                Vector::zeros(),
+                eos.density(p),
+                p,
+                eos.density(p) * dx.powi(3),
+            );
+        }
+        let layers = 4;
+        let mut walls = ParticleSet::new();
+        for x in wall_layers_box(
+            lo,
+            hi,
+            dx,
+            layers,
+            [[true, true], [true, true], [true, false]],
+        ) {
+            walls.push(x, Vector::zeros(), rho0, 0.0, rho0 * dx.powi(3));
+        }
+        let ext = layers as f64 * dx;
+        Scene {
+            name: "column-3d".into(),
+            domain_min: Vector::<3>::from_element(-ext),
+            domain_max: Vector::<3>::new(0.5 + ext, 0.5 + ext, 2.0 * depth),
+            dx,
+            rho0,
+            c0,
+            background_pressure: 0.0,
+            u_ref: (g * depth).sqrt(),
+            physics: Physics {
+                gravity: Some(Vector::<3>::new(0.0, 0.0, -g)),
+                walls: true,
+                free_surface: true,
+                ..Default::default()
+            },
+            fluid,
+            walls,
+            t_end: 1.0,
+        }
+    }
+
+    #[test]
+    fn three_dimensional_column_stays_at_rest() {
+        let scene = column_3d(8);
+        let mut om = OptionMap::default();
+        let mut s = crate::new_solver(&scene, &mut om).unwrap();
+        for _ in 0..150 {
+            s.step().unwrap();
+        }
+        let vmax = s
+            .fields()
+            .fluid
+            .v
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        let u_ref = (9.81f64 * 0.5).sqrt();
+        println!(
+            "3D column after {} steps (t = {:.4}): max |v| / sqrt(gH) = {:.2e}",
+            s.steps(),
+            s.time(),
+            vmax / u_ref
+        );
+        assert!(vmax < 0.02 * u_ref, "3D column moves: {vmax}");
+        assert!(s.timings().ran("walls") && s.timings().ran("geometry"));
+        // The pressure probe in the middle of the column reads the hydrostatic value.
+        let pr = s.probe(&Vector::<3>::new(0.25, 0.25, 0.25)).unwrap();
+        let exact = 1000.0 * 9.81 * 0.25;
+        assert!(
+            (pr.p - exact).abs() < 0.05 * exact,
+            "probe p {} vs {exact}",
+            pr.p
+        );
     }
 }
