@@ -3,7 +3,7 @@
 //! and `REPORT.md` and a self-contained `index.html` that show them with a table per case.
 
 use crate::cases::{self, dam_break, dam_break_impact, lid_cavity, AnyCase};
-use crate::metrics::linear_fit;
+use crate::metrics::{linear_fit, moving_average};
 use crate::plot::{scatter, Chart, Series, Style};
 use crate::recommend::{self, Candidate};
 use crate::reference::Table;
@@ -37,6 +37,8 @@ struct CurveSpec {
     log_y: bool,
     /// Only the rows whose first column equals its largest value (the last profile time).
     last_time_only: bool,
+    /// Moving-average width in x applied to the runs' curves (as the metric does), if any.
+    smooth: Option<f64>,
 }
 
 const fn spec(
@@ -58,6 +60,7 @@ const fn spec(
         title,
         log_y: false,
         last_time_only: false,
+        smooth: None,
     }
 }
 
@@ -167,11 +170,12 @@ fn curve_specs(case: &str) -> Vec<CurveSpec> {
         ],
         "dam-break-impact" => vec![CurveSpec {
             reference: Some(("Buchner 2002", buchner)),
+            smooth: Some(dam_break_impact::AVERAGE_WIDTH),
             ..spec(
                 "probe_pressure.csv",
                 "t_star",
                 "p_star",
-                "pressure on the right wall, y = 0.2 H",
+                "pressure on the right wall, y = 0.2 H (moving average 0.02)",
                 "t sqrt(g/H) (-)",
                 "p / (rho0 g H) (-)",
             )
@@ -403,7 +407,11 @@ fn case_charts(g: &CaseGroup, dir: &Path) -> Result<Vec<(String, String)>> {
         let mut series = Vec::new();
         let mut finest: Option<(usize, &RunRecord)> = None;
         for r in g.runs.iter().filter(|r| r.summary.failure.is_none()) {
-            if let Some(pts) = read_curve(&r.dir.join(c.file), c.x, c.y, c.last_time_only) {
+            if let Some(mut pts) = read_curve(&r.dir.join(c.file), c.x, c.y, c.last_time_only) {
+                if let Some(w) = c.smooth {
+                    let (x, y): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
+                    pts = x.iter().copied().zip(moving_average(&x, &y, w)).collect();
+                }
                 let style = if c.last_time_only || name == "shock-tube" {
                     Style::LinePoints
                 } else {
@@ -490,9 +498,15 @@ fn snapshot(r: &RunRecord, path: &Path) -> Result<()> {
         .iter()
         .map(|row| (row[vx].powi(2) + y.zip(vy).map_or(0.0, |(_, vy)| row[vy].powi(2))).sqrt())
         .collect();
+    let t_shown = r
+        .summary
+        .params
+        .get("t_reached")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(r.summary.t_end);
     let title = format!(
-        "{} / {} N={}, t = {:.4e} s",
-        r.case, r.variant, r.summary.resolution, r.summary.t_end
+        "{} / {} N={}, t = {t_shown:.4e} s",
+        r.case, r.variant, r.summary.resolution
     );
     match y {
         Some(y) => {

@@ -41,7 +41,8 @@ pub fn series(term: impl Fn(usize) -> f64, bound: impl Fn(usize) -> f64, scale: 
     sum
 }
 
-/// wcsph options of both channel flows: `hdx=1.5`. Measured at N = 40: poiseuille
+/// wcsph options of both channel flows: `hdx=1.5` (also wcsph's own default since main's
+/// 348071d; kept so that the figures hold if that default moves). Measured at N = 40: poiseuille
 /// velocity_linf 0.0040 and transient_l2 0.0030 (0.028 and 0.012 at the 1.3 default;
 /// shifting or delta = 0 change nothing); couette 0.00030 and 0.0020 (0.00020 and 0.0099).
 pub const WCSPH_OPTIONS: &[(&str, &str)] = &[("hdx", "1.5")];
