@@ -74,7 +74,8 @@ impl Case<2> for DamBreakImpact {
 
     /// wcsph: `max_density_deviation=0.5`. Splash particles thrown off the run-up jet lose
     /// density: at N = 50 the 0.3 default stopped the run at t sqrt(g/H) = 6.5 (one particle at
-    /// rho = 696); with 0.5 it reaches t_end with impact_time_error 0.015, probe_rms 0.40.
+    /// rho = 696); with 0.5 it reaches t_end with impact_time_error 0.015, probe_rms 0.40
+    /// (wcsph before main's 348071d), 0.0023 and 0.24 with wcsph at fc65604 (106 s).
     fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
         match variant {
             "wcsph" => &[("max_density_deviation", "0.5")],
