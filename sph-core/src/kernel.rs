@@ -32,6 +32,11 @@ pub trait KernelShape: Copy + Send + Sync + Default + 'static {
             0.0
         }
     }
+    /// `(f(q), df/dq / q)` together (override where they share work).
+    #[inline(always)]
+    fn f_and_df_over_q(q: f64, dim: usize) -> (f64, f64) {
+        (Self::f(q, dim), Self::df_over_q(q, dim))
+    }
 }
 
 /// Cubic B-spline (M4), support 2h.
@@ -185,6 +190,20 @@ impl KernelShape for WendlandC2 {
             -5.0 * t * t * t
         }
     }
+    #[inline(always)]
+    fn f_and_df_over_q(q: f64, dim: usize) -> (f64, f64) {
+        if q >= 2.0 {
+            return (0.0, 0.0);
+        }
+        let t = 1.0 - 0.5 * q;
+        let t2 = t * t;
+        if dim == 1 {
+            (t2 * t * (1.5 * q + 1.0), -3.0 * t2)
+        } else {
+            let t3 = t2 * t;
+            (t3 * t * (2.0 * q + 1.0), -5.0 * t3)
+        }
+    }
 }
 
 impl KernelShape for WendlandC4 {
@@ -300,6 +319,12 @@ impl<K: KernelShape, const D: usize> Kernel<K, D> {
     #[inline(always)]
     pub fn f_ij(&self, r: f64) -> f64 {
         self.norm * self.inv_h * self.inv_h * K::df_over_q(r * self.inv_h, D)
+    }
+    /// `(W(r), F(r))` in one evaluation.
+    #[inline(always)]
+    pub fn w_and_f_ij(&self, r: f64) -> (f64, f64) {
+        let (f, dfq) = K::f_and_df_over_q(r * self.inv_h, D);
+        (self.norm * f, self.norm * self.inv_h * self.inv_h * dfq)
     }
     /// Name of the shape.
     pub fn name(&self) -> &'static str {
@@ -459,6 +484,12 @@ mod tests {
                 );
             }
             assert!(k.f_ij(0.0).is_finite());
+            for r in [0.0, 0.4, 1.1, 2.5, 9.0] {
+                let (w, f) = k.w_and_f_ij(r);
+                assert!(
+                    (w - k.w(r)).abs() < 1e-14 && (f - k.f_ij(r)).abs() < 1e-12 * (1.0 + f.abs())
+                );
+            }
             // Vector gradient points along r_ij with the radial derivative as magnitude.
             let mut rij = SVector::<f64, D>::zeros();
             rij[0] = 0.3;

@@ -480,8 +480,8 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let inv_w_dx = 1.0 / k.w(h / self.opts.hdx);
         let shift_scale = self.opts.shift_coeff * h * self.u_ref;
         let max_shift_speed = self.u_ref.max(1e-12);
-        let shift_weight = |r: f64| {
-            let q = k.w(r) * inv_w_dx;
+        let shift_weight = |w: f64| {
+            let q = w * inv_w_dx;
             let q2 = q * q;
             1.0 + 0.2 * q2 * q2
         };
@@ -514,7 +514,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 support,
                 zero,
                 |(a, gv, tr, dsum, dpsi, csum), j, d, r| {
-                    let fr = k.f_ij(r);
+                    let (wr, fr) = if SHIFT {
+                        k.w_and_f_ij(r)
+                    } else {
+                        (0.0, k.f_ij(r))
+                    };
                     let grad = d * fr;
                     let q = &ps[j];
                     let vol_j = q.vol;
@@ -549,7 +553,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                         dpsi
                     };
                     let csum = if SHIFT {
-                        csum + grad * (vol_j * shift_weight(r))
+                        csum + grad * (vol_j * shift_weight(wr))
                     } else {
                         csum
                     };
@@ -573,7 +577,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                         Vector::<D>::zeros(),
                     ),
                     |(a, gv, tr, csum), j, d, r| {
-                        let fr = k.f_ij(r);
+                        let (wr, fr) = if SHIFT {
+                            k.w_and_f_ij(r)
+                        } else {
+                            (0.0, k.f_ij(r))
+                        };
                         let grad = d * fr;
                         let st = &ws[j];
                         let rho_w = st.rho;
@@ -592,7 +600,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                             a += v_rel * (m_w * nu * (ir_i + 1.0 / rho_w) * fr * r2 / (r2 + eta2));
                         }
                         let csum = if SHIFT {
-                            csum + grad * (vol_w * shift_weight(r))
+                            csum + grad * (vol_w * shift_weight(wr))
                         } else {
                             csum
                         };
