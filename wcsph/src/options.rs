@@ -89,8 +89,11 @@ pub struct WcsphOptions {
     /// Renormalised velocity divergence in the continuity equation (`div_correction`): exact
     /// for linear fields where the kernel support is cut by a free surface.
     pub div_correction: bool,
-    /// Transport-velocity formulation (`tvf`, Adami et al. 2013).
+    /// Transport-velocity formulation (`tvf`, Adami et al. 2013): summation density, the
+    /// particles advected with `v + dt a_b` from a background pressure, for internal flows.
     pub tvf: bool,
+    /// Background pressure of the transport velocity (`tvf_pb`; default rho0 c0^2).
+    pub tvf_pb: f64,
     /// Velocity-divergence cleaning (`cleaning`, Tricco & Price 2012).
     pub cleaning: bool,
     /// Cleaning damping sigma (`cleaning_sigma`).
@@ -133,6 +136,7 @@ impl WcsphOptions {
             shift_correct: opts.take("shift_correct", false)?,
             div_correction: opts.take("div_correction", false)?,
             tvf: opts.take("tvf", false)?,
+            tvf_pb: opts.take("tvf_pb", scene.rho0 * scene.c0 * scene.c0)?,
             cleaning: opts.take("cleaning", false)?,
             cleaning_sigma: opts.take("cleaning_sigma", 1.0)?,
             eos: opts.take("eos", EosChoice::Tait)?,
@@ -155,10 +159,16 @@ impl WcsphOptions {
         if !(o.skin >= 0.0 && o.skin < 1.0) {
             return bad(format!("skin={} outside [0, 1)", o.skin));
         }
-        if o.tvf {
+        if o.tvf && scene.physics.free_surface {
             return Err(SolverError::Unsupported(
-                "tvf (transport velocity) is not implemented in wcsph yet; use shifting=on".into(),
+                "tvf (transport velocity) is for flows without a free surface; use shifting=on"
+                    .into(),
             ));
+        }
+        if o.tvf && (o.shifting || o.div_correction || o.cleaning) {
+            return bad(
+                "tvf replaces shifting and the continuity equation: use it without shifting, div_correction or cleaning".into(),
+            );
         }
         Ok(o)
     }

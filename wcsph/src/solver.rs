@@ -134,6 +134,12 @@ pub struct Wcsph<K: KernelShape, const D: usize> {
     geometry_tmp: Vec<Geometry<D>>,
     rates: Vec<Rates<D>>,
     rates_tmp: Vec<Rates<D>>,
+    /// Transport-velocity formulation: the summed densities, and `v~ - v` of the previous
+    /// evaluation (for the A term).
+    summed_rho: Vec<f64>,
+    shift_prev: Vec<Vector<D>>,
+    /// The step being taken (the transport velocity is `v + dt a_b`).
+    dt_step: f64,
     wall_state: Vec<WallState<D>>,
     rates_valid: bool,
 
@@ -213,6 +219,9 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             geometry_tmp: Vec::with_capacity(n),
             rates: vec![Rates::default(); n],
             rates_tmp: Vec::with_capacity(n),
+            summed_rho: vec![0.0; n],
+            shift_prev: Vec::with_capacity(n),
+            dt_step: 0.0,
             wall_state: Vec::new(),
             rates_valid: false,
             time: 0.0,
@@ -260,7 +269,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
 
     /// Whether the geometry pass is needed.
     fn needs_geometry(&self) -> bool {
-        self.needs_grad_rho()
+        !self.opts.tvf && self.needs_grad_rho()
             || self.opts.div_correction
             || (self.opts.shifting && self.free_surface)
     }
@@ -430,6 +439,9 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
     /// Continuity with the delta term, pressure gradient, artificial and laminar viscosity,
     /// body forces, wall interactions and divergence cleaning.
     fn rates_pass(&mut self) {
+        if self.opts.tvf {
+            return self.rates_tvf();
+        }
         // The shifting sum and the full velocity-gradient matrix are accumulated only in the
         // variants that need them, so that the others keep their sums in registers.
         match (self.opts.shifting, self.opts.div_correction) {
@@ -662,6 +674,119 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         });
     }
 
+    /// Summation density `rho_i = sum_j m_j W_ij` over fluid and wall particles (the
+    /// transport-velocity formulation's density).
+    fn density_pass(&mut self) {
+        let k = &self.kernel;
+        let support = k.support();
+        let f = &self.fluid;
+        let w = &self.walls;
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        par_gather(&mut self.summed_rho, |i, out| {
+            let xi = f.x[i];
+            let mut rho =
+                fl.fold_neighbours(&xi, &f.x, support, 0.0, |s, j, _d, r| s + f.m[j] * k.w(r));
+            if has_walls {
+                rho +=
+                    wl.fold_neighbours(&xi, &w.x, support, 0.0, |s, j, _d, r| s + w.m[j] * k.w(r));
+            }
+            *out = rho;
+        });
+        self.fluid.rho.copy_from_slice(&self.summed_rho);
+    }
+
+    /// Momentum of the transport-velocity formulation (Adami, Hu & Adams 2013):
+    /// `dv_i/dt = 1/m_i sum_j (V_i^2 + V_j^2) [-p~_ij grad W + (A_i + A_j)/2 . grad W
+    /// + eta~_ij F_ij v_ij] + g`, with `p~_ij = (rho_j p_i + rho_i p_j) / (rho_i + rho_j)`,
+    /// `A = rho v (v~ - v)`, and the transport velocity `v~ = v + dt a_b`,
+    /// `a_b = -p_b / m_i sum_j (V_i^2 + V_j^2) grad W`. The A term uses the previous
+    /// evaluation's `v~ - v`.
+    fn rates_tvf(&mut self) {
+        let k = &self.kernel;
+        let support = k.support();
+        let h = k.h;
+        let eta2 = 1e-4 * h * h;
+        let f = &self.fluid;
+        let w = &self.walls;
+        let ws = &self.wall_state;
+        let ps = &self.pair;
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        let nu = self.nu;
+        let free_slip = self.slip == WallSlip::FreeSlip;
+        let accel = self.accel;
+        let p_b = self.opts.tvf_pb;
+        let dt = self.dt_step;
+        let prev = &self.shift_prev;
+        par_gather(&mut self.rates, |i, out| {
+            let xi = f.x[i];
+            let q_i = ps[i];
+            let (rho_i, vol_i) = (q_i.rho, q_i.vol);
+            let p_i = q_i.po * rho_i * rho_i;
+            let m_i = vol_i * rho_i;
+            let vi = q_i.v;
+            let us_i = prev[i];
+            let vi2 = vol_i * vol_i;
+            // (momentum sum, background-pressure sum)
+            let zero = (Vector::<D>::zeros(), Vector::<D>::zeros());
+            let (mut a, mut ab) =
+                fl.fold_neighbours(&xi, &f.x, support, zero, |(a, ab), j, d, r| {
+                    let fr = k.f_ij(r);
+                    let grad = d * fr;
+                    let q = &ps[j];
+                    let vv = vi2 + q.vol * q.vol;
+                    let p_j = q.po * q.rho * q.rho;
+                    let p_ij = (q.rho * p_i + rho_i * p_j) / (rho_i + q.rho);
+                    let vij = vi - q.v;
+                    // (A_i + A_j) . grad W / 2 with A = rho v (v~ - v)^T.
+                    let a_term =
+                        (vi * (rho_i * us_i.dot(&grad)) + q.v * (q.rho * prev[j].dot(&grad))) * 0.5;
+                    let eta_i = rho_i * nu;
+                    let eta_j = q.rho * nu;
+                    let eta_ij = if nu > 0.0 {
+                        2.0 * eta_i * eta_j / (eta_i + eta_j)
+                    } else {
+                        0.0
+                    };
+                    let visc = vij * (eta_ij * fr * r * r / (r * r + eta2));
+                    (a + (grad * (-p_ij) + a_term + visc) * vv, ab + grad * vv)
+                });
+            if has_walls {
+                let (aw, abw) = wl.fold_neighbours(&xi, &w.x, support, zero, |(a, ab), j, d, r| {
+                    let fr = k.f_ij(r);
+                    let grad = d * fr;
+                    let st = &ws[j];
+                    let vol_w = w.vol[j];
+                    let vv = vi2 + vol_w * vol_w;
+                    let p_ij = (st.rho * p_i + rho_i * st.p) / (rho_i + st.rho);
+                    let a_term = vi * (0.5 * rho_i * us_i.dot(&grad));
+                    let mut t = grad * (-p_ij) + a_term;
+                    if nu > 0.0 && !free_slip {
+                        let eta_i = rho_i * nu;
+                        let eta_w = st.rho * nu;
+                        let eta_ij = 2.0 * eta_i * eta_w / (eta_i + eta_w);
+                        t += (vi - st.v_visc) * (eta_ij * fr * r * r / (r * r + eta2));
+                    }
+                    (a + t * vv, ab + grad * vv)
+                });
+                a += aw;
+                ab += abw;
+            }
+            a /= m_i;
+            ab *= -p_b / m_i;
+            if let Some(g) = accel {
+                a += g;
+            }
+            *out = Rates {
+                a,
+                drho: 0.0,
+                dpsi: 0.0,
+                shift: ab * dt,
+            };
+        });
+    }
+
     /// The time step from the current state and rates, shortened to land on the end time.
     fn next_dt(&self) -> Result<f64, SolverError> {
         let (vmax, amax, rhomax) = self
@@ -764,6 +889,11 @@ impl<K: KernelShape, const D: usize> Integrable for Wcsph<K, D> {
     fn eval_rates(&mut self, _t: f64) -> Result<(), SolverError> {
         let mut timings = std::mem::take(&mut self.timings);
         timings.time("neighbours", || self.refresh_neighbours());
+        if self.opts.tvf {
+            timings.time("density", || self.density_pass());
+            self.shift_prev.clear();
+            self.shift_prev.extend(self.rates.iter().map(|r| r.shift));
+        }
         timings.time("eos", || self.eos_pass());
         if self.has_walls {
             timings.time("walls", || self.walls_pass());
@@ -805,7 +935,7 @@ impl<K: KernelShape, const D: usize> Integrable for Wcsph<K, D> {
 
     fn drift(&mut self, dt: f64, from_stored: bool) {
         use rayon::prelude::*;
-        let shifting = self.opts.shifting;
+        let shifting = self.opts.shifting || self.opts.tvf;
         let rates = &self.rates;
         let stored = from_stored.then_some(&self.stored);
         let f = &mut self.fluid;
@@ -852,6 +982,7 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
         if self.dt_first == 0.0 {
             self.dt_first = dt;
         }
+        self.dt_step = dt;
         let t0 = std::time::Instant::now();
         let before = self.timings.clone();
         self.opts.integrator.step(self, self.time, dt)?;
@@ -1303,5 +1434,32 @@ mod tests {
             "probe p {} vs {exact}",
             pr.p
         );
+    }
+
+    #[test]
+    fn transport_velocity_formulation_runs_and_decays() {
+        let scene = taylor_green(20, 0.0, 0.01);
+        let mut s = solver(&scene, &["tvf=on", "hdx=1.7"]);
+        let ke = |s: &dyn Solver<2>| {
+            let f = s.fields().fluid;
+            (0..f.len())
+                .map(|i| 0.5 * f.m[i] * f.v[i].norm_squared())
+                .sum::<f64>()
+        };
+        let e0 = ke(s.as_ref());
+        while s.time() < 0.1 {
+            s.step().unwrap();
+        }
+        // Kinetic energy decays as exp(2 b t), b = -8 pi^2 nu.
+        let ratio = ke(s.as_ref()) / e0;
+        let exact = (2.0 * -8.0 * PI * PI * 0.01 * s.time()).exp();
+        assert!(
+            (ratio - exact).abs() < 0.05 * exact,
+            "energy ratio {ratio} vs {exact}"
+        );
+        assert!(s.timings().ran("density") && !s.timings().ran("geometry"));
+        // The transport velocity is not for free surfaces, and replaces shifting.
+        let mut om = OptionMap::parse(&["tvf=on".into(), "shifting=on".into()]).unwrap();
+        assert!(crate::new_solver(&scene, &mut om).is_err());
     }
 }
