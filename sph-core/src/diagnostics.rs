@@ -122,6 +122,20 @@ pub enum BlowUp {
         /// Time.
         time: f64,
     },
+    /// A particle moves far faster than the flow's reference speed.
+    #[error("speed {speed:.3e} > {bound:.3e} (the reference speed times the allowed ratio) at particle {particle} (id {id}) at t = {time:.6e}")]
+    Diverged {
+        /// Particle index.
+        particle: usize,
+        /// Particle id.
+        id: u32,
+        /// Its speed.
+        speed: f64,
+        /// Allowed bound.
+        bound: f64,
+        /// Time.
+        time: f64,
+    },
     /// The time step collapsed.
     #[error("time step collapsed to {dt:.3e} (< {min_dt:.3e}) at t = {time:.6e}: {cause}")]
     StepCollapse {
@@ -149,6 +163,8 @@ pub struct BlowUpBounds<const D: usize> {
     pub domain_max: Vector<D>,
     /// Axes not checked for leaving the domain (periodic).
     pub periodic: [bool; D],
+    /// Largest allowed speed (infinite to skip).
+    pub max_speed: f64,
 }
 
 impl<const D: usize> BlowUpBounds<D> {
@@ -160,6 +176,7 @@ impl<const D: usize> BlowUpBounds<D> {
             domain_min: scene.domain_min,
             domain_max: scene.domain_max,
             periodic: scene.physics.periodic,
+            max_speed: f64::INFINITY,
         }
     }
 }
@@ -180,6 +197,7 @@ pub fn check_state<const D: usize>(
                 || !set.rho[i].is_finite()
                 || !set.p[i].is_finite()
                 || (set.rho[i] - bounds.rho0).abs() > bounds.max_density_deviation * bounds.rho0
+                || set.v[i].norm_squared() > bounds.max_speed * bounds.max_speed
                 || (0..D).any(|a| {
                     !bounds.periodic[a]
                         && (set.x[i][a] < bounds.domain_min[a]
@@ -215,6 +233,16 @@ pub fn check_state<const D: usize>(
             rho: set.rho[i],
             deviation: dev,
             bound: bounds.max_density_deviation,
+            time: t,
+        });
+    }
+    let speed = set.v[i].norm();
+    if speed > bounds.max_speed {
+        return Err(BlowUp::Diverged {
+            particle: i,
+            id,
+            speed,
+            bound: bounds.max_speed,
             time: t,
         });
     }
@@ -269,6 +297,7 @@ mod tests {
             domain_min: Vector::<2>::new(-2.0, -2.0),
             domain_max: Vector::<2>::new(2.0, 2.0),
             periodic: [false, false],
+            max_speed: 10.0,
         };
         let mut s = set();
         check_state(&s, 0.1, &b).unwrap();
@@ -286,6 +315,12 @@ mod tests {
             Err(BlowUp::LeftDomain { particle: 0, .. })
         ));
         s.x[0][1] = 0.0;
+        s.v[1][1] = 11.0;
+        assert!(matches!(
+            check_state(&s, 0.1, &b),
+            Err(BlowUp::Diverged { particle: 1, .. })
+        ));
+        s.v[1][1] = 0.0;
         s.rho[0] = 2.0;
         assert!(matches!(
             check_state(&s, 0.1, &b),

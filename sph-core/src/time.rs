@@ -105,6 +105,15 @@ pub enum Integrator {
 }
 
 impl Integrator {
+    /// Half-width of the stability interval on the negative real axis (for `y' = lambda y`,
+    /// stable while `|lambda dt|` stays below it): PEC 1, the two-stage methods 2.
+    pub fn real_stability_limit(self) -> f64 {
+        match self {
+            Integrator::Pec => 1.0,
+            Integrator::PredictorCorrector | Integrator::Rk2 => 2.0,
+        }
+    }
+
     /// Command-line name.
     pub fn name(self) -> &'static str {
         match self {

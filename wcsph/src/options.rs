@@ -108,6 +108,9 @@ pub struct WcsphOptions {
     pub skin: f64,
     /// Largest allowed |rho - rho0| / rho0 before the run is declared blown up (`max_density_deviation`).
     pub max_density_deviation: f64,
+    /// Largest allowed speed over the scene's reference speed before the run is declared
+    /// diverged (`max_speed_ratio`).
+    pub max_speed_ratio: f64,
 }
 
 impl WcsphOptions {
@@ -144,6 +147,7 @@ impl WcsphOptions {
             cfl: opts.take("cfl", 0.25)?,
             skin: opts.take("skin", 0.0)?,
             max_density_deviation: opts.take("max_density_deviation", 0.3)?,
+            max_speed_ratio: opts.take("max_speed_ratio", 50.0)?,
         };
         opts.finish()?;
         let bad = |m: String| Err(SolverError::Option(m));

@@ -195,6 +195,13 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let mut s = Self {
             limits: StepLimits {
                 cfl: opts.cfl,
+                // The viscous step keeps nu dt lambda_max inside the integrator's stability
+                // interval (with a 10% margin): PEC's is half the two-stage methods', and
+                // peaked kernels (Wendland C4: 8.6 / h^2 at h/dx = 1.5) need less than 0.125.
+                viscous: StepLimits::default().viscous.min(
+                    0.9 * opts.integrator.real_stability_limit()
+                        / kernel.laplacian_eigen_bound(scene.dx),
+                ),
                 ..StepLimits::default()
             },
             kernel,
@@ -206,7 +213,10 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             has_walls: scene.physics.walls,
             u_ref: scene.u_ref.max(scene.max_initial_speed()),
             c0: scene.c0,
-            bounds: BlowUpBounds::from_scene(scene, opts.max_density_deviation),
+            bounds: BlowUpBounds {
+                max_speed: opts.max_speed_ratio * scene.u_ref.max(scene.max_initial_speed()),
+                ..BlowUpBounds::from_scene(scene, opts.max_density_deviation)
+            },
             fluid,
             walls,
             stored: ParticleSet::new(),
