@@ -24,7 +24,7 @@ pub const VARIANTS: &[VariantInfo] = &[
     VariantInfo {
         name: "isph",
         summary: "incompressible SPH, pressure Poisson equation (Cummins & Rudman 1999)",
-        implemented: false,
+        implemented: true,
     },
     VariantInfo {
         name: "sph-ale",
@@ -72,6 +72,7 @@ pub fn new_solver<const D: usize>(
     let v = require_implemented(variant)?;
     let solver = match v.name {
         "wcsph" => wcsph::new_solver::<D>(scene, options),
+        "isph" => isph::new_solver::<D>(scene, options),
         other => unreachable!("variant '{other}' is marked implemented but has no constructor"),
     };
     solver.map_err(|e| anyhow::anyhow!("{variant} on '{}': {e}", scene.name))
@@ -84,9 +85,9 @@ mod tests {
     #[test]
     fn unknown_and_unimplemented_variants_are_clear_errors() {
         assert!(require_implemented("wcsph").is_ok());
-        let e = require_implemented("isph").unwrap_err().to_string();
+        let e = require_implemented("fvpm").unwrap_err().to_string();
         assert!(
-            e.contains("'isph' is not implemented yet") && e.contains("wcsph"),
+            e.contains("'fvpm' is not implemented yet") && e.contains("wcsph"),
             "{e}"
         );
         let e = find("sph").unwrap_err().to_string();

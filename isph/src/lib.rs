@@ -1,1 +1,41 @@
-//! placeholder
+//! isph: incompressible SPH by projection.
+//!
+//! - Projection (Cummins & Rudman 1999; Lind, Xu, Stansby & Rogers 2012): predict the
+//!   velocity with the laminar viscous term (Morris, Fox & Zhu 1997) and body forces, solve
+//!   the pressure Poisson equation, correct the velocity with the pressure gradient, move the
+//!   particles with the mean of the old and new velocities, shift them (Lind et al. 2012).
+//! - PPE source: velocity divergence, density invariance (Shao & Lo 2003) or a blend
+//!   ([`options::SourceChoice`]).
+//! - PPE operator: the standard SPH Laplacian, walls as dummy particles whose pressures are
+//!   unknowns tied to the fluid by an Adami-type Neumann condition with gravity and wall
+//!   acceleration, free-surface particles (position divergence, Lee et al. 2008) held by a
+//!   Dirichlet value ([`ppe`]).
+//! - Linear solvers behind [`linear::LinearSolver`]: faer sparse LU, faer sparse Cholesky of
+//!   the symmetrised operator, Jacobi-preconditioned BiCGSTAB (van der Vorst 1992).
+//!
+//! Build a solver with [`new_solver`]; options are listed in [`options::IsphOptions`].
+
+// `!(x > 0.0)` is deliberate: it is true for NaN as well.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+pub mod linear;
+pub mod options;
+pub mod ppe;
+pub mod solver;
+
+pub use options::IsphOptions;
+pub use solver::Isph;
+use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
+
+/// Builds an ISPH solver for a scene from `--opt` options (the kernel shape is chosen at run
+/// time and monomorphised inside). `options` records the values used, defaults included.
+pub fn new_solver<const D: usize>(
+    scene: &Scene<D>,
+    options: &mut OptionMap,
+) -> Result<Box<dyn Solver<D> + Send>, SolverError> {
+    let opts = IsphOptions::from_map(options, scene)?;
+    with_kernel!(opts.kernel, K => {
+        let s: Box<dyn Solver<D> + Send> = Box::new(Isph::<K, D>::with_options(scene, opts)?);
+        Ok(s)
+    })
+}

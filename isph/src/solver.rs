@@ -1,0 +1,857 @@
+//! The ISPH solver: one projection step per time step (Cummins & Rudman 1999; Lind, Xu,
+//! Stansby & Rogers 2012).
+//!
+//! Passes (each runs only when the scene or the options need it, and is timed by name):
+//! `neighbours` (wrap, cell sort), `walls` (no-slip ghost velocity, Adami et al. 2012),
+//! `predict` (viscous term of Morris et al. 1997 and body forces: `u*`), `free_surface`
+//! (position divergence, Lee et al. 2008, and the surface normal), `ppe_assembly` (sources
+//! and matrix), `ppe_factorisation` and `ppe_solve` (the linear solver), `correct`
+//! (`u = u* - dt grad p / rho0`), `integrate` (positions with the mean of the old and new
+//! velocities, then shifting), `diagnostics` (blow-up checks).
+//!
+//! Two further entries of `timings` are counts, not seconds: `ppe_iterations` (Krylov
+//! iterations summed over the run) and `ppe_residual_max` (the largest true relative residual
+//! of any solve).
+
+use crate::linear::{LinearSolver, SolveReport};
+use crate::options::{IsphOptions, SourceChoice};
+use crate::ppe::{assemble, Ppe, PpeInput, Role};
+use nalgebra::SMatrix;
+use sph_core::boundary::{extrapolate_wall_state, WallSlip, WallState};
+use sph_core::diagnostics::{check_state, BlowUp, BlowUpBounds};
+use sph_core::eos::EquationOfState;
+use sph_core::io::Checkpoint;
+use sph_core::neighbours::par_gather;
+use sph_core::particles::PermuteScratch;
+use sph_core::solver::Probe;
+use sph_core::time::StepLimits;
+use sph_core::{
+    CellList, Fields, GridSpec, Kernel, KernelShape, OptionMap, ParticleSet, Scene, Solver,
+    SolverError, StepInfo, Timings, Vector,
+};
+
+type Mat<const D: usize> = SMatrix<f64, D, D>;
+
+/// Running statistics of the pressure solves.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PpeStats {
+    /// Solves done.
+    pub solves: u64,
+    /// Krylov iterations summed over the solves.
+    pub iterations: u64,
+    /// Largest true relative residual.
+    pub max_residual: f64,
+    /// The last solve.
+    pub last: SolveReport,
+    /// Rows of the last system.
+    pub rows: usize,
+}
+
+/// Per-particle geometry from the free-surface pass.
+#[derive(Clone, Copy, Debug)]
+struct Surface<const D: usize> {
+    /// Position divergence `div r` (D inside).
+    div_r: f64,
+    /// Outward unit normal where the support is cut (zero inside).
+    normal: Vector<D>,
+}
+
+impl<const D: usize> Default for Surface<D> {
+    fn default() -> Self {
+        Self {
+            div_r: D as f64,
+            normal: Vector::zeros(),
+        }
+    }
+}
+
+/// Incompressible SPH by projection, for kernel shape `K` in `D` dimensions.
+pub struct Isph<K: KernelShape, const D: usize> {
+    opts: IsphOptions,
+    kernel: Kernel<K, D>,
+    accel: Option<Vector<D>>,
+    nu: f64,
+    slip: WallSlip,
+    free_surface: bool,
+    has_walls: bool,
+    u_ref: f64,
+    rho0: f64,
+    dx: f64,
+    /// Kernel sum `sum_j V_j W_ij` of a particle inside a full lattice (density source).
+    sigma0: f64,
+    eta2: f64,
+    limits: StepLimits,
+    bounds: BlowUpBounds<D>,
+    /// Only used to give the wall extrapolation the density it needs.
+    eos: EquationOfState,
+
+    fluid: ParticleSet<D>,
+    walls: ParticleSet<D>,
+    fluid_list: CellList<D>,
+    wall_list: CellList<D>,
+    scratch: PermuteScratch<D>,
+    linear: Box<dyn LinearSolver>,
+
+    u_star: Vec<Vector<D>>,
+    surface: Vec<Surface<D>>,
+    shift: Vec<Vector<D>>,
+    wall_state: Vec<WallState<D>>,
+    role: Vec<Role>,
+    source: Vec<f64>,
+    stats: PpeStats,
+
+    time: f64,
+    steps: u64,
+    dt: f64,
+    dt_first: f64,
+    end_time: Option<f64>,
+    timings: Timings,
+}
+
+impl<K: KernelShape, const D: usize> Isph<K, D> {
+    /// Builds the solver with parsed options.
+    pub fn with_options(scene: &Scene<D>, opts: IsphOptions) -> Result<Self, SolverError> {
+        scene.validate()?;
+        let h = opts.hdx * scene.dx;
+        let kernel = Kernel::<K, D>::new(h);
+        let spec = GridSpec::new(
+            scene.domain_min,
+            scene.domain_max,
+            kernel.support(),
+            scene.physics.periodic,
+        )?;
+        // Incompressible: every particle keeps rho0 and the volume the scene gave it.
+        let mut fluid = scene.fluid.clone();
+        for i in 0..fluid.len() {
+            fluid.vol[i] = fluid.m[i] / fluid.rho[i];
+            fluid.rho[i] = scene.rho0;
+            fluid.m[i] = scene.rho0 * fluid.vol[i];
+        }
+        let mut walls = scene.walls.clone();
+        for w in 0..walls.len() {
+            walls.vol[w] = walls.m[w] / walls.rho[w];
+            walls.p[w] = 0.0;
+        }
+        let mut wall_list = CellList::new(spec.clone());
+        let mut scratch = PermuteScratch::default();
+        if !walls.is_empty() {
+            wall_list.build_and_sort(&mut walls, &mut scratch);
+        }
+        let sigma0 = lattice_kernel_sum(&kernel, scene.dx);
+        let n = fluid.len();
+        let linear = opts.solver.build(opts.tol, opts.max_iter);
+        let mut s = Self {
+            limits: StepLimits {
+                cfl: opts.cfl,
+                ..StepLimits::default()
+            },
+            eta2: 1e-4 * h * h,
+            kernel,
+            accel: scene.physics.acceleration(),
+            nu: scene.physics.viscosity.unwrap_or(0.0),
+            slip: scene.physics.wall_slip,
+            free_surface: scene.physics.free_surface,
+            has_walls: scene.physics.walls,
+            u_ref: scene.u_ref.max(scene.max_initial_speed()),
+            rho0: scene.rho0,
+            dx: scene.dx,
+            sigma0,
+            bounds: BlowUpBounds::from_scene(scene, f64::INFINITY),
+            eos: EquationOfState::linear(scene.rho0, scene.c0.max(1e-12), 0.0),
+            fluid,
+            walls,
+            fluid_list: CellList::new(spec),
+            wall_list,
+            scratch,
+            linear,
+            u_star: vec![Vector::zeros(); n],
+            surface: vec![Surface::default(); n],
+            shift: vec![Vector::zeros(); n],
+            wall_state: Vec::new(),
+            role: vec![Role::Unknown; n],
+            source: vec![0.0; n],
+            stats: PpeStats::default(),
+            time: 0.0,
+            steps: 0,
+            dt: 0.0,
+            dt_first: 0.0,
+            end_time: None,
+            timings: Timings::default(),
+            opts,
+        };
+        s.wall_state = vec![
+            WallState {
+                p: 0.0,
+                rho: s.rho0,
+                v_visc: Vector::zeros(),
+                wetted: false,
+            };
+            s.walls.len()
+        ];
+        s.refresh_neighbours();
+        Ok(s)
+    }
+
+    /// The options in effect.
+    pub fn options(&self) -> &IsphOptions {
+        &self.opts
+    }
+
+    /// Statistics of the pressure solves so far.
+    pub fn ppe_stats(&self) -> PpeStats {
+        self.stats
+    }
+
+    /// Wraps periodic positions, rebuilds the fluid cell list and sorts the fluid by cell.
+    fn refresh_neighbours(&mut self) {
+        let spec = self.fluid_list.spec().clone();
+        for x in &mut self.fluid.x {
+            spec.wrap(x);
+        }
+        self.fluid_list.build(&self.fluid.x);
+        let order = self.fluid_list.order();
+        if !order.iter().enumerate().all(|(i, &k)| i as u32 == k) {
+            self.fluid.permute(order, &mut self.scratch);
+        }
+        self.fluid_list.mark_sorted();
+    }
+
+    fn walls_pass(&mut self) {
+        extrapolate_wall_state(
+            &self.walls,
+            &self.fluid,
+            &self.fluid_list,
+            &self.kernel,
+            &self.eos,
+            self.accel,
+            self.walls.vector("a"),
+            self.slip,
+            &mut self.wall_state,
+        );
+    }
+
+    /// `u* = u + dt (nu lap u + g)` with the laminar term of Morris et al. (1997).
+    fn predict(&mut self, dt: f64) {
+        let k = &self.kernel;
+        let support = k.support();
+        let eta2 = self.eta2;
+        let (f, w, ws) = (&self.fluid, &self.walls, &self.wall_state);
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let nu = self.nu;
+        let viscous = nu > 0.0;
+        let wall_visc = viscous && self.has_walls && self.slip == WallSlip::NoSlip;
+        let g = self.accel.unwrap_or_else(Vector::zeros);
+        par_gather(&mut self.u_star, |i, out| {
+            let vi = f.v[i];
+            let mut a = g;
+            if viscous {
+                let xi = f.x[i];
+                let lap = |acc: Vector<D>, vol: f64, vj: &Vector<D>, r: f64| {
+                    let r2 = r * r;
+                    acc + (vi - vj) * (2.0 * vol * k.f_ij(r) * r2 / (r2 + eta2))
+                };
+                a += fl.fold_neighbours(&xi, &f.x, support, Vector::zeros(), |acc, j, _, r| {
+                    if j == i {
+                        acc
+                    } else {
+                        lap(acc, f.vol[j], &f.v[j], r)
+                    }
+                }) * nu;
+                if wall_visc {
+                    a += wl.fold_neighbours(&xi, &w.x, support, Vector::zeros(), |acc, j, _, r| {
+                        lap(acc, w.vol[j], &ws[j].v_visc, r)
+                    }) * nu;
+                }
+            }
+            *out = vi + a * dt;
+        });
+    }
+
+    /// Position divergence and outward normal (fluid and wall neighbours).
+    fn surface_pass(&mut self) {
+        let k = &self.kernel;
+        let support = k.support();
+        let (f, w) = (&self.fluid, &self.walls);
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        let limit = self.opts.surface_threshold * D as f64;
+        par_gather(&mut self.surface, |i, out| {
+            let xi = f.x[i];
+            let pair = |(dr, c): (f64, Vector<D>), vol: f64, d: Vector<D>, r: f64| {
+                if r <= 0.0 {
+                    return (dr, c);
+                }
+                let fr = k.f_ij(r);
+                (dr - vol * fr * r * r, c + d * (vol * fr))
+            };
+            let mut acc =
+                fl.fold_neighbours(&xi, &f.x, support, (0.0, Vector::zeros()), |a, j, d, r| {
+                    pair(a, f.vol[j], d, r)
+                });
+            if has_walls {
+                acc = wl.fold_neighbours(&xi, &w.x, support, acc, |a, j, d, r| {
+                    pair(a, w.vol[j], d, r)
+                });
+            }
+            let (div_r, c) = acc;
+            let cn = c.norm();
+            // Outward: the kernel-gradient sum points into the fluid.
+            let normal = if div_r < 0.95 * D as f64 && cn > 0.0 {
+                -c / cn
+            } else {
+                Vector::zeros()
+            };
+            let _ = limit;
+            *out = Surface { div_r, normal };
+        });
+    }
+
+    /// Sources of `-lap p = b` and the role of each fluid particle.
+    fn sources(&mut self, dt: f64) {
+        let k = &self.kernel;
+        let support = k.support();
+        let (f, w) = (&self.fluid, &self.walls);
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        let us = &self.u_star;
+        let g = self.accel.unwrap_or_else(Vector::zeros);
+        let wall_a = self.walls.vector("a");
+        let rho0 = self.rho0;
+        let relax = match self.opts.source {
+            SourceChoice::Div => 0.0,
+            SourceChoice::Density => 1.0,
+            SourceChoice::Blend => self.opts.density_relax,
+        };
+        let need_sigma = relax > 0.0;
+        let sigma0 = self.sigma0;
+        let surf = &self.surface;
+        let free_surface = self.free_surface;
+        let near = 0.95 * D as f64;
+        par_gather(&mut self.source, |i, out| {
+            let xi = f.x[i];
+            let ui = us[i];
+            // (-div u*, kernel sum)
+            let (ndiv, sig) =
+                fl.fold_neighbours(&xi, &f.x, support, (0.0, 0.0), |(a, s), j, d, r| {
+                    let wv = f.vol[j] * k.w(r);
+                    if j == i {
+                        return (a, s + wv);
+                    }
+                    (a + f.vol[j] * (ui - us[j]).dot(&d) * k.f_ij(r), s + wv)
+                });
+            let (ndiv, sig) = if has_walls {
+                wl.fold_neighbours(&xi, &w.x, support, (ndiv, sig), |(a, s), j, d, r| {
+                    // The wall's predicted velocity carries the body force: the Neumann
+                    // condition of the wall rows already holds the fluid against it.
+                    let aw = wall_a.map_or(g, |aw| g - aw[j]);
+                    let uw = w.v[j] + aw * dt;
+                    (
+                        a + w.vol[j] * (ui - uw).dot(&d) * k.f_ij(r),
+                        s + w.vol[j] * k.w(r),
+                    )
+                })
+            } else {
+                (ndiv, sig)
+            };
+            let mut b = rho0 * ndiv / dt;
+            if need_sigma && !(free_surface && surf[i].div_r < near) {
+                b += relax * rho0 * (sig / sigma0 - 1.0) / (dt * dt);
+            }
+            *out = b;
+        });
+        // Roles: free-surface particles hold the pressure of the layer above them.
+        let limit = self.opts.surface_threshold * D as f64;
+        let depth = self.opts.surface_offset * self.dx;
+        let mut any_dirichlet = false;
+        for i in 0..self.fluid.len() {
+            self.role[i] = if self.free_surface && self.surface[i].div_r < limit {
+                any_dirichlet = true;
+                let gn = -g.dot(&self.surface[i].normal);
+                Role::Dirichlet(rho0 * depth * gn.max(0.0))
+            } else {
+                Role::Unknown
+            };
+        }
+        if !any_dirichlet {
+            // Nothing fixes the pressure level: remove the mean of the source (the
+            // compatibility condition of the singular problem) and pin one particle.
+            let (sv, sb) = self
+                .fluid
+                .vol
+                .iter()
+                .zip(&self.source)
+                .fold((0.0, 0.0), |(sv, sb), (v, b)| (sv + v, sb + v * b));
+            let mean = sb / sv;
+            for b in &mut self.source {
+                *b -= mean;
+            }
+            self.role[0] = Role::Dirichlet(0.0);
+        }
+    }
+
+    fn assemble(&self) -> Ppe {
+        let empty: [Vector<D>; 0] = [];
+        let wall_gradient: Vec<Vector<D>> = if self.has_walls {
+            let g = self.accel.unwrap_or_else(Vector::zeros);
+            let wa = self.walls.vector("a");
+            (0..self.walls.len())
+                .map(|w| (wa.map_or(g, |a| g - a[w])) * self.rho0)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        assemble(&PpeInput {
+            kernel: &self.kernel,
+            eta2: self.eta2,
+            fluid_x: &self.fluid.x,
+            fluid_vol: &self.fluid.vol,
+            fluid_list: &self.fluid_list,
+            role: &self.role,
+            source: &self.source,
+            wall_x: if self.has_walls {
+                &self.walls.x
+            } else {
+                &empty
+            },
+            wall_vol: &self.walls.vol,
+            wall_list: &self.wall_list,
+            wall_gradient: &wall_gradient,
+        })
+    }
+
+    /// Solves the assembled system (previous pressures as the initial guess) and scatters
+    /// the pressures to the particles.
+    fn solve(&mut self, ppe: &Ppe) -> Result<SolveReport, SolverError> {
+        let n = ppe.b.len();
+        let mut x = vec![0.0; n];
+        // A source at round-off level (a divergence-free lattice) is no source: a relative
+        // tolerance on it would chase noise.
+        let mean_vol = self.fluid.vol.iter().sum::<f64>() / self.fluid.len() as f64;
+        let b_scale = mean_vol * self.rho0 * self.u_ref.max(1e-12)
+            / (self.kernel.h * self.dt.max(1e-300))
+            * (n as f64).sqrt();
+        let nb = ppe.b.iter().map(|b| b * b).sum::<f64>().sqrt();
+        let mut b_owned;
+        let mut b = &ppe.b;
+        if nb < 1e-11 * b_scale {
+            b_owned = ppe.b.clone();
+            b_owned.iter_mut().for_each(|v| *v = 0.0);
+            b = &b_owned;
+        }
+        for (i, r) in ppe.fluid_row.iter().enumerate() {
+            if let Some(r) = r {
+                x[*r] = self.fluid.p[i];
+            }
+        }
+        for (w, r) in ppe.wall_row.iter().enumerate() {
+            if let Some(r) = r {
+                x[*r] = self.walls.p[w];
+            }
+        }
+        let rep = self
+            .linear
+            .solve(&ppe.a, b, &mut x)
+            .map_err(SolverError::LinearSolver)?;
+        if !rep.residual.is_finite() || rep.residual > 1e-3_f64.max(100.0 * self.opts.tol) {
+            return Err(SolverError::LinearSolver(format!(
+                "{} left a relative residual of {:.3e} after {} iterations at t = {:.6e}",
+                self.linear.name(),
+                rep.residual,
+                rep.iterations,
+                self.time
+            )));
+        }
+        for (i, r) in ppe.fluid_row.iter().enumerate() {
+            self.fluid.p[i] = match (r, self.role[i]) {
+                (Some(r), _) => x[*r],
+                (None, Role::Dirichlet(p)) => p,
+                (None, Role::Unknown) => 0.0,
+            };
+        }
+        for (w, r) in ppe.wall_row.iter().enumerate() {
+            self.walls.p[w] = r.map_or(0.0, |r| x[r]);
+        }
+        if !self.free_surface && !self.has_walls {
+            // Periodic: report the pressure with zero volume-weighted mean.
+            let (sv, sp) = self
+                .fluid
+                .vol
+                .iter()
+                .zip(&self.fluid.p)
+                .fold((0.0, 0.0), |(a, b), (v, p)| (a + v, b + v * p));
+            let mean = sp / sv;
+            for p in &mut self.fluid.p {
+                *p -= mean;
+            }
+        }
+        Ok(rep)
+    }
+
+    /// `u = u* - dt grad p / rho0`, the gradient in difference form, renormalised when asked.
+    fn correct(&mut self, dt: f64) {
+        let mut v = std::mem::take(&mut self.fluid.v);
+        let k = &self.kernel;
+        let support = k.support();
+        let (f, w) = (&self.fluid, &self.walls);
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        let renorm = self.opts.grad_correction;
+        let us = &self.u_star;
+        let scale = dt / self.rho0;
+        par_gather(&mut v, |i, out| {
+            let xi = f.x[i];
+            let pi = f.p[i];
+            let pair = |(g, m): (Vector<D>, Mat<D>), vol: f64, pj: f64, d: Vector<D>, r: f64| {
+                if r <= 0.0 {
+                    return (g, m);
+                }
+                let grad = d * k.f_ij(r);
+                let m = if renorm {
+                    m - (grad * vol) * d.transpose()
+                } else {
+                    m
+                };
+                (g + grad * (vol * (pj - pi)), m)
+            };
+            let mut acc = fl.fold_neighbours(
+                &xi,
+                &f.x,
+                support,
+                (Vector::zeros(), Mat::zeros()),
+                |a, j, d, r| pair(a, f.vol[j], f.p[j], d, r),
+            );
+            if has_walls {
+                acc = wl.fold_neighbours(&xi, &w.x, support, acc, |a, j, d, r| {
+                    pair(a, w.vol[j], w.p[j], d, r)
+                });
+            }
+            let (mut gp, m) = acc;
+            if renorm {
+                if let Some(l) = m.try_inverse() {
+                    gp = l * gp;
+                }
+            }
+            *out = us[i] - gp * scale;
+        });
+        self.fluid.v = v;
+    }
+
+    /// Shifting displacement (Lind et al. 2012): `dr = -A h U dt grad C`, with the
+    /// anti-clustering weight `1 + 0.2 (W / W(dx))^4`; tangential only near a free surface.
+    fn shifting_pass(&mut self, dt: f64) {
+        let k = &self.kernel;
+        let support = k.support();
+        let (f, w) = (&self.fluid, &self.walls);
+        let (fl, wl) = (&self.fluid_list, &self.wall_list);
+        let has_walls = self.has_walls;
+        let vmax = f.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let coef = self.opts.shift_coeff * k.h * self.u_ref.max(vmax) * dt;
+        let w_dx = k.w(self.dx);
+        let max_shift = 0.2 * self.dx;
+        let surf = &self.surface;
+        let free_surface = self.free_surface;
+        let near = 0.95 * D as f64;
+        let limit = self.opts.surface_threshold * D as f64;
+        par_gather(&mut self.shift, |i, out| {
+            let xi = f.x[i];
+            let pair = |c: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
+                if r <= 0.0 {
+                    return c;
+                }
+                let q = k.w(r) / w_dx;
+                let q2 = q * q;
+                c + d * (vol * k.f_ij(r) * (1.0 + 0.2 * q2 * q2))
+            };
+            let mut c = fl.fold_neighbours(&xi, &f.x, support, Vector::zeros(), |a, j, d, r| {
+                pair(a, f.vol[j], d, r)
+            });
+            if has_walls {
+                c = wl.fold_neighbours(&xi, &w.x, support, c, |a, j, d, r| pair(a, w.vol[j], d, r));
+            }
+            let mut s = -c * coef;
+            if free_surface && surf[i].div_r < near {
+                let n = surf[i].normal;
+                s -= n * n.dot(&s);
+                if surf[i].div_r < limit {
+                    s *= 0.5;
+                }
+            }
+            let sn = s.norm();
+            if sn > max_shift {
+                s *= max_shift / sn;
+            }
+            *out = s;
+        });
+    }
+
+    /// The time step: advective CFL on the larger of the reference and current speeds,
+    /// the viscous and body-force limits; shortened to land on the end time.
+    fn next_dt(&self) -> Result<f64, SolverError> {
+        let vmax = self.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let a = self.accel.map_or(0.0, |g| g.norm());
+        let (mut dt, limit) = self
+            .limits
+            .dt(self.kernel.h, vmax.max(self.u_ref), self.nu, a);
+        if let Some(t_end) = self.end_time {
+            let left = t_end - self.time;
+            if left > 0.0 && dt > left {
+                dt = left;
+            } else if left > 0.0 && dt > 0.5 * left && dt < left {
+                dt = 0.5 * left;
+            }
+        }
+        let floor = 1e-6 * self.dt_first;
+        let collapsed = self.dt_first > 0.0
+            && dt < floor
+            && self.end_time.is_none_or(|t| t - self.time > floor);
+        if collapsed || !(dt > 0.0) || !dt.is_finite() {
+            return Err(BlowUp::StepCollapse {
+                dt,
+                min_dt: floor,
+                time: self.time,
+                cause: format!("{limit:?} limit"),
+            }
+            .into());
+        }
+        Ok(dt)
+    }
+
+    fn record(&mut self, rep: &SolveReport, rows: usize) {
+        self.stats.solves += 1;
+        self.stats.iterations += rep.iterations as u64;
+        self.stats.last = *rep;
+        self.stats.rows = rows;
+        self.timings.add("ppe_factorisation", rep.factorisation_s);
+        self.timings.add("ppe_solve", rep.solve_s);
+        self.timings.add("ppe_iterations", rep.iterations as f64);
+        if rep.residual > self.stats.max_residual {
+            self.timings
+                .add("ppe_residual_max", rep.residual - self.stats.max_residual);
+            self.stats.max_residual = rep.residual;
+        }
+    }
+
+    /// One projection step of length `dt` (public for tests: no time bookkeeping).
+    pub fn project(&mut self, dt: f64) -> Result<SolveReport, SolverError> {
+        self.dt = dt;
+        let mut t = std::mem::take(&mut self.timings);
+        t.time("neighbours", || self.refresh_neighbours());
+        let n = self.fluid.len();
+        self.u_star.resize(n, Vector::zeros());
+        self.surface.resize(n, Surface::default());
+        self.shift.resize(n, Vector::zeros());
+        self.role.resize(n, Role::Unknown);
+        self.source.resize(n, 0.0);
+        if self.has_walls && self.nu > 0.0 && self.slip == WallSlip::NoSlip {
+            t.time("walls", || self.walls_pass());
+        }
+        t.time("predict", || self.predict(dt));
+        if self.free_surface {
+            t.time("free_surface", || self.surface_pass());
+        }
+        let ppe = t.time("ppe_assembly", || {
+            self.sources(dt);
+            self.assemble()
+        });
+        self.timings = t;
+        let rep = self.solve(&ppe)?;
+        self.record(&rep, ppe.b.len());
+        let mut t = std::mem::take(&mut self.timings);
+        let v_old = self.fluid.v.clone();
+        t.time("correct", || self.correct(dt));
+        if self.opts.shifting {
+            t.time("shifting", || self.shifting_pass(dt));
+        }
+        t.time("integrate", || {
+            let shifting = self.opts.shifting;
+            for i in 0..n {
+                let mut dx = (v_old[i] + self.fluid.v[i]) * (0.5 * dt);
+                if shifting {
+                    dx += self.shift[i];
+                }
+                self.fluid.x[i] += dx;
+            }
+            let spec = self.fluid_list.spec().clone();
+            for x in &mut self.fluid.x {
+                spec.wrap(x);
+            }
+        });
+        self.timings = t;
+        Ok(rep)
+    }
+
+    /// Discrete velocity divergence `-sum_j V_j (u_i - u_j) . grad W_ij` of the fluid (walls
+    /// at their own velocity), on the current neighbour lists (for tests).
+    pub fn velocity_divergence(&self) -> Vec<f64> {
+        let k = &self.kernel;
+        let support = k.support();
+        let f = &self.fluid;
+        let fl = &self.fluid_list;
+        let mut out = vec![0.0; f.len()];
+        par_gather(&mut out, |i, o| {
+            let xi = f.x[i];
+            let ui = f.v[i];
+            *o = -fl.fold_neighbours(&xi, &f.x, support, 0.0, |a, j, d, r| {
+                if j == i {
+                    a
+                } else {
+                    a + f.vol[j] * (ui - f.v[j]).dot(&d) * k.f_ij(r)
+                }
+            });
+        });
+        out
+    }
+
+    /// Mutable fluid particles (for tests that set up a field).
+    pub fn fluid_mut(&mut self) -> &mut ParticleSet<D> {
+        &mut self.fluid
+    }
+}
+
+/// `sum_j V W(|x_i - x_j|)` over a full lattice of spacing `dx` around a particle.
+fn lattice_kernel_sum<K: KernelShape, const D: usize>(k: &Kernel<K, D>, dx: f64) -> f64 {
+    let m = (k.support() / dx).ceil() as i64 + 1;
+    let vol = dx.powi(D as i32);
+    let mut idx = [-m; D];
+    let mut s = 0.0;
+    loop {
+        let r = Vector::<D>::from_fn(|a, _| idx[a] as f64 * dx).norm();
+        s += vol * k.w(r);
+        let mut a = 0;
+        loop {
+            if a == D {
+                return s;
+            }
+            idx[a] += 1;
+            if idx[a] <= m {
+                break;
+            }
+            idx[a] = -m;
+            a += 1;
+        }
+    }
+}
+
+impl<K: KernelShape, const D: usize> Solver<D> for Isph<K, D> {
+    fn new(scene: &Scene<D>, options: &mut OptionMap) -> Result<Self, SolverError> {
+        let opts = IsphOptions::from_map(options, scene)?;
+        Self::with_options(scene, opts)
+    }
+
+    fn step(&mut self) -> Result<StepInfo, SolverError> {
+        let dt = self.next_dt()?;
+        if self.dt_first == 0.0 {
+            self.dt_first = dt;
+        }
+        let rep = self.project(dt)?;
+        self.dt = dt;
+        self.time += dt;
+        if self
+            .end_time
+            .is_some_and(|t| (t - self.time).abs() < 1e-12 * t.max(1.0))
+        {
+            self.time = self.end_time.unwrap_or(self.time);
+        }
+        self.steps += 1;
+        // Re-index so that probes between steps see the moved particles.
+        self.timings
+            .time("neighbours", || self.fluid_list.build(&self.fluid.x));
+        let (fluid, time, bounds) = (&self.fluid, self.time, &self.bounds);
+        self.timings
+            .time("diagnostics", || check_state(fluid, time, bounds))?;
+        Ok(StepInfo {
+            step: self.steps,
+            time: self.time,
+            dt,
+            iterations: rep.iterations,
+        })
+    }
+
+    fn set_end_time(&mut self, t_end: f64) {
+        self.end_time = Some(t_end);
+    }
+
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    fn fields(&self) -> Fields<'_, D> {
+        Fields {
+            fluid: &self.fluid,
+            walls: &self.walls,
+        }
+    }
+
+    fn timings(&self) -> &Timings {
+        &self.timings
+    }
+
+    fn name(&self) -> &'static str {
+        "isph"
+    }
+
+    fn smoothing_length(&self) -> f64 {
+        self.kernel.h
+    }
+
+    fn checkpoint(&self) -> Checkpoint<D> {
+        Checkpoint {
+            time: self.time,
+            step: self.steps,
+            fluid: self.fluid.clone(),
+            walls: self.walls.clone(),
+            values: vec![("dt".into(), self.dt), ("dt_first".into(), self.dt_first)],
+            arrays: vec![],
+        }
+    }
+
+    fn restore(&mut self, cp: &Checkpoint<D>) -> Result<(), SolverError> {
+        if cp.walls.len() != self.walls.len() {
+            return Err(SolverError::Option(
+                "checkpoint does not fit this run: wall count differs".into(),
+            ));
+        }
+        self.fluid = cp.fluid.clone();
+        self.walls = cp.walls.clone();
+        self.time = cp.time;
+        self.steps = cp.step;
+        self.dt = cp.value("dt").unwrap_or(0.0);
+        self.dt_first = cp.value("dt_first").unwrap_or(0.0);
+        self.refresh_neighbours();
+        if self.has_walls {
+            self.wall_list
+                .build_and_sort(&mut self.walls, &mut self.scratch);
+        }
+        Ok(())
+    }
+
+    fn probe(&self, x: &Vector<D>) -> Option<Probe<D>> {
+        let k = &self.kernel;
+        let f = &self.fluid;
+        let (sw, sv, sp, sr) = self.fluid_list.fold_neighbours(
+            x,
+            &f.x,
+            k.support(),
+            (0.0, Vector::<D>::zeros(), 0.0, 0.0),
+            |(sw, sv, sp, sr), j, _d, r| {
+                let wv = f.vol[j] * k.w(r);
+                (
+                    sw + wv,
+                    sv + f.v[j] * wv,
+                    sp + f.p[j] * wv,
+                    sr + f.rho[j] * wv,
+                )
+            },
+        );
+        (sw > 0.0).then(|| Probe {
+            v: sv / sw,
+            p: sp / sw,
+            rho: sr / sw,
+            shepard: sw,
+        })
+    }
+}
