@@ -21,6 +21,7 @@
 pub mod linear;
 pub mod options;
 pub mod ppe;
+pub mod scenes;
 pub mod solver;
 
 pub use options::IsphOptions;

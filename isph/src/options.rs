@@ -75,9 +75,8 @@ impl IsphOptions {
     /// Takes the ISPH keys from `opts` (defaults from the scene), rejecting unknown keys.
     pub fn from_map<const D: usize>(
         opts: &mut OptionMap,
-        scene: &Scene<D>,
+        _scene: &Scene<D>,
     ) -> Result<Self, SolverError> {
-        let bounded = scene.physics.walls || scene.physics.free_surface;
         let o = Self {
             kernel: opts.take("kernel", KernelChoice::WendlandC2)?,
             hdx: opts.take("hdx", 1.5)?,
@@ -89,7 +88,7 @@ impl IsphOptions {
             shifting: opts.take("shifting", true)?,
             shift_coeff: opts.take("shift_coeff", 2.0)?,
             cfl: opts.take("cfl", 0.25)?,
-            grad_correction: opts.take("grad_correction", bounded)?,
+            grad_correction: opts.take("grad_correction", true)?,
             surface_threshold: opts.take("surface_threshold", 0.75)?,
             surface_offset: opts.take("surface_offset", 0.5)?,
         };

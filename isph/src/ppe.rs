@@ -49,6 +49,8 @@ pub struct PpeInput<'a, K: KernelShape, const D: usize> {
     pub wall_list: &'a CellList<D>,
     /// `rho0 (g - a_w)` for each wall particle (the Neumann gradient).
     pub wall_gradient: &'a [Vector<D>],
+    /// Walls above a free surface, left out of the system (air to the fluid); empty: none.
+    pub wall_dry: &'a [bool],
 }
 
 /// The assembled system and the map from particles to rows.
@@ -100,7 +102,7 @@ pub fn assemble<K: KernelShape, const D: usize>(inp: &PpeInput<'_, K, D>) -> Ppe
     };
     let mut wall_row = vec![None; nw];
     for (w, &wet) in wetted.iter().enumerate() {
-        if wet {
+        if wet && !inp.wall_dry.get(w).copied().unwrap_or(false) {
             wall_row[w] = Some(n);
             n += 1;
         }
@@ -134,7 +136,8 @@ pub fn assemble<K: KernelShape, const D: usize>(inp: &PpeInput<'_, K, D>) -> Ppe
             if nw > 0 {
                 inp.wall_list
                     .for_each_neighbour(&xi, inp.wall_x, support, |w, _, r| {
-                        if r <= 0.0 {
+                        // A dry wall is air to the fluid.
+                        if r <= 0.0 || inp.wall_dry.get(w).copied().unwrap_or(false) {
                             return;
                         }
                         let c = inp.wall_vol[w] * pair_weight(k, r, eta2);

@@ -98,6 +98,9 @@ pub struct Isph<K: KernelShape, const D: usize> {
     wall_state: Vec<WallState<D>>,
     role: Vec<Role>,
     source: Vec<f64>,
+    grad_p: Vec<Vector<D>>,
+    /// Walls above the free surface this step (see `dry_walls`).
+    dry: Vec<bool>,
     stats: PpeStats,
 
     time: f64,
@@ -170,6 +173,8 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             wall_state: Vec::new(),
             role: vec![Role::Unknown; n],
             source: vec![0.0; n],
+            grad_p: vec![Vector::zeros(); n],
+            dry: Vec::new(),
             stats: PpeStats::default(),
             time: 0.0,
             steps: 0,
@@ -189,6 +194,14 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             s.walls.len()
         ];
         s.refresh_neighbours();
+        if s.has_walls {
+            // Initial wall pressures by extrapolation from the scene's pressure (the lagged
+            // gradient of the first step reads them).
+            s.walls_pass();
+            for (w, st) in s.wall_state.iter().enumerate() {
+                s.walls.p[w] = st.p;
+            }
+        }
         Ok(s)
     }
 
@@ -308,6 +321,16 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
 
     /// Sources of `-lap p = b` and the role of each fluid particle.
     fn sources(&mut self, dt: f64) {
+        // Where the support is cut by the free surface the Laplacian of a linear field is not
+        // zero: the first-order term (sum_j a_ij r_ij) . grad p is moved to the source, with
+        // the gradient of the previous pressure.
+        let lagged = self.free_surface;
+        self.dry = self.dry_walls();
+        let mut gl = std::mem::take(&mut self.grad_p);
+        if lagged {
+            gl.resize(self.fluid.len(), Vector::zeros());
+            self.pressure_gradient(&mut gl);
+        }
         let k = &self.kernel;
         let support = k.support();
         let (f, w) = (&self.fluid, &self.walls);
@@ -327,9 +350,33 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let surf = &self.surface;
         let free_surface = self.free_surface;
         let near = 0.95 * D as f64;
+        let eta2 = self.eta2;
+        let glr = &gl;
+        let dry = &self.dry;
         par_gather(&mut self.source, |i, out| {
             let xi = f.x[i];
             let ui = us[i];
+            let cut = lagged && surf[i].div_r < near;
+            let first_order = |acc: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
+                if !cut || r <= 0.0 {
+                    return acc;
+                }
+                let r2 = r * r;
+                acc + d * (-2.0 * vol * k.f_ij(r) * r2 / (r2 + eta2))
+            };
+            let mut s1 = fl.fold_neighbours(&xi, &f.x, support, Vector::zeros(), |a, j, d, r| {
+                first_order(a, f.vol[j], d, r)
+            });
+            if has_walls && cut {
+                s1 = wl.fold_neighbours(&xi, &w.x, support, s1, |a, j, d, r| {
+                    if dry.get(j).copied().unwrap_or(false) {
+                        a
+                    } else {
+                        first_order(a, w.vol[j], d, r)
+                    }
+                });
+            }
+            let lag = if cut { s1.dot(&glr[i]) } else { 0.0 };
             // (-div u*, kernel sum)
             let (ndiv, sig) =
                 fl.fold_neighbours(&xi, &f.x, support, (0.0, 0.0), |(a, s), j, d, r| {
@@ -341,6 +388,9 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                 });
             let (ndiv, sig) = if has_walls {
                 wl.fold_neighbours(&xi, &w.x, support, (ndiv, sig), |(a, s), j, d, r| {
+                    if dry.get(j).copied().unwrap_or(false) {
+                        return (a, s);
+                    }
                     // The wall's predicted velocity carries the body force: the Neumann
                     // condition of the wall rows already holds the fluid against it.
                     let aw = wall_a.map_or(g, |aw| g - aw[j]);
@@ -353,12 +403,13 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             } else {
                 (ndiv, sig)
             };
-            let mut b = rho0 * ndiv / dt;
+            let mut b = rho0 * ndiv / dt + lag;
             if need_sigma && !(free_surface && surf[i].div_r < near) {
                 b += relax * rho0 * (sig / sigma0 - 1.0) / (dt * dt);
             }
             *out = b;
         });
+        self.grad_p = gl;
         // Roles: free-surface particles hold the pressure of the layer above them.
         let limit = self.opts.surface_threshold * D as f64;
         let depth = self.opts.surface_offset * self.dx;
@@ -366,8 +417,15 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         for i in 0..self.fluid.len() {
             self.role[i] = if self.free_surface && self.surface[i].div_r < limit {
                 any_dirichlet = true;
-                let gn = -g.dot(&self.surface[i].normal);
-                Role::Dirichlet(rho0 * depth * gn.max(0.0))
+                // The surface lies `depth` above the particle where it faces up; the normal
+                // is only a kernel estimate (tilted at walls), so its tilt enters smoothly.
+                let gn = g.norm();
+                let up = if gn > 0.0 {
+                    -g.dot(&self.surface[i].normal) / gn
+                } else {
+                    0.0
+                };
+                Role::Dirichlet(rho0 * depth * gn * ((up - 0.3) / 0.5).clamp(0.0, 1.0))
             } else {
                 Role::Unknown
             };
@@ -389,8 +447,40 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         }
     }
 
+    /// Walls whose Neumann extrapolation of the previous pressure is negative: above a free
+    /// surface, where they would pull the fluid up the wall; they are held at zero.
+    fn dry_walls(&self) -> Vec<bool> {
+        if !(self.has_walls && self.free_surface) {
+            return Vec::new();
+        }
+        let k = &self.kernel;
+        let support = k.support();
+        let g = self.accel.unwrap_or_else(Vector::zeros) * self.rho0;
+        let f = &self.fluid;
+        let fl = &self.fluid_list;
+        let wa = self.walls.vector("a");
+        let rho0 = self.rho0;
+        let mut out = vec![false; self.walls.len()];
+        par_gather(&mut out, |w, o| {
+            let gw = wa.map_or(g, |a| g - a[w] * rho0);
+            let (sw, sp) = fl.fold_neighbours(
+                &self.walls.x[w],
+                &f.x,
+                support,
+                (0.0, 0.0),
+                |(sw, sp), j, d, r| {
+                    let wk = k.w(r);
+                    (sw + wk, sp + wk * (f.p[j] + gw.dot(&d)))
+                },
+            );
+            *o = sw > 0.0 && sp < 0.0;
+        });
+        out
+    }
+
     fn assemble(&self) -> Ppe {
         let empty: [Vector<D>; 0] = [];
+        let wall_dry = &self.dry;
         let wall_gradient: Vec<Vector<D>> = if self.has_walls {
             let g = self.accel.unwrap_or_else(Vector::zeros);
             let wa = self.walls.vector("a");
@@ -416,6 +506,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             wall_vol: &self.walls.vol,
             wall_list: &self.wall_list,
             wall_gradient: &wall_gradient,
+            wall_dry,
         })
     }
 
@@ -424,6 +515,12 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
     fn solve(&mut self, ppe: &Ppe) -> Result<SolveReport, SolverError> {
         let n = ppe.b.len();
         let mut x = vec![0.0; n];
+        // The guess must agree with the Dirichlet values: where one particle is pinned, the
+        // previous pressure is shifted to its level (a constant offset is the slowest mode).
+        let offset = match ppe.fluid_row.iter().position(Option::is_none) {
+            Some(i) if !self.free_surface => self.fluid.p[i],
+            _ => 0.0,
+        };
         // A source at round-off level (a divergence-free lattice) is no source: a relative
         // tolerance on it would chase noise.
         let mean_vol = self.fluid.vol.iter().sum::<f64>() / self.fluid.len() as f64;
@@ -440,12 +537,12 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         }
         for (i, r) in ppe.fluid_row.iter().enumerate() {
             if let Some(r) = r {
-                x[*r] = self.fluid.p[i];
+                x[*r] = self.fluid.p[i] - offset;
             }
         }
         for (w, r) in ppe.wall_row.iter().enumerate() {
             if let Some(r) = r {
-                x[*r] = self.walls.p[w];
+                x[*r] = self.walls.p[w] - offset;
             }
         }
         let rep = self
@@ -487,18 +584,17 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         Ok(rep)
     }
 
-    /// `u = u* - dt grad p / rho0`, the gradient in difference form, renormalised when asked.
-    fn correct(&mut self, dt: f64) {
-        let mut v = std::mem::take(&mut self.fluid.v);
+    /// Pressure gradient in difference form over fluid and wall neighbours, renormalised
+    /// (exact for linear fields, also where the support is cut) when asked.
+    fn pressure_gradient(&self, out: &mut [Vector<D>]) {
         let k = &self.kernel;
         let support = k.support();
         let (f, w) = (&self.fluid, &self.walls);
         let (fl, wl) = (&self.fluid_list, &self.wall_list);
         let has_walls = self.has_walls;
         let renorm = self.opts.grad_correction;
-        let us = &self.u_star;
-        let scale = dt / self.rho0;
-        par_gather(&mut v, |i, out| {
+        let dry = &self.dry;
+        par_gather(out, |i, out| {
             let xi = f.x[i];
             let pi = f.p[i];
             let pair = |(g, m): (Vector<D>, Mat<D>), vol: f64, pj: f64, d: Vector<D>, r: f64| {
@@ -522,7 +618,11 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             );
             if has_walls {
                 acc = wl.fold_neighbours(&xi, &w.x, support, acc, |a, j, d, r| {
-                    pair(a, w.vol[j], w.p[j], d, r)
+                    if dry.get(j).copied().unwrap_or(false) {
+                        a
+                    } else {
+                        pair(a, w.vol[j], w.p[j], d, r)
+                    }
                 });
             }
             let (mut gp, m) = acc;
@@ -531,12 +631,24 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                     gp = l * gp;
                 }
             }
-            *out = us[i] - gp * scale;
+            *out = gp;
         });
-        self.fluid.v = v;
     }
 
-    /// Shifting displacement (Lind et al. 2012): `dr = -A h U dt grad C`, with the
+    /// `u = u* - dt grad p / rho0`.
+    fn correct(&mut self, dt: f64) {
+        let mut g = std::mem::take(&mut self.grad_p);
+        g.resize(self.fluid.len(), Vector::zeros());
+        self.pressure_gradient(&mut g);
+        let scale = dt / self.rho0;
+        for ((v, us), gp) in self.fluid.v.iter_mut().zip(&self.u_star).zip(&g) {
+            *v = us - gp * scale;
+        }
+        self.grad_p = g;
+    }
+
+    /// Shifting displacement (Lind et al. 2012): `dr = -A h U dt grad C` (U: the largest
+    /// current speed), with the
     /// anti-clustering weight `1 + 0.2 (W / W(dx))^4`; tangential only near a free surface.
     fn shifting_pass(&mut self, dt: f64) {
         let k = &self.kernel;
@@ -545,7 +657,8 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let (fl, wl) = (&self.fluid_list, &self.wall_list);
         let has_walls = self.has_walls;
         let vmax = f.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        let coef = self.opts.shift_coeff * k.h * self.u_ref.max(vmax) * dt;
+        // The current largest speed (not the reference one): a fluid at rest is not shifted.
+        let coef = self.opts.shift_coeff * k.h * vmax * dt;
         let w_dx = k.w(self.dx);
         let max_shift = 0.2 * self.dx;
         let surf = &self.surface;
@@ -853,5 +966,59 @@ impl<K: KernelShape, const D: usize> Solver<D> for Isph<K, D> {
             rho: sr / sw,
             shepard: sw,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenes::hydrostatic_tank;
+    use sph_core::kernel::WendlandC2;
+
+    fn isph(scene: &Scene<2>, opts: &[&str]) -> Isph<WendlandC2, 2> {
+        let mut om =
+            OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+        let o = IsphOptions::from_map(&mut om, scene).unwrap();
+        Isph::<WendlandC2, 2>::with_options(scene, o).unwrap()
+    }
+
+    #[test]
+    fn debug_hydrostatic() {
+        let scene = hydrostatic_tank(20, 0.9, 1.0);
+        let mut s = isph(&scene, &[]);
+        for _ in 0..5 {
+            s.step().unwrap();
+            let (mut vm, mut im) = (0.0, 0);
+            for i in 0..s.fluid.len() {
+                if s.fluid.v[i].norm() > vm {
+                    vm = s.fluid.v[i].norm();
+                    im = i;
+                }
+            }
+            let i = im;
+            println!(
+                "t {:.4} vmax {:.3e} at {:?} v {:?} p {:.2} divr {:.3} role {:?}",
+                s.time, vm, s.fluid.x[i], s.fluid.v[i], s.fluid.p[i], s.surface[i].div_r, s.role[i]
+            );
+        }
+        let e = s
+            .fluid
+            .x
+            .iter()
+            .zip(&s.fluid.p)
+            .map(|(x, p)| (p - 1000.0 * 9.81 * (0.9 - x[1])).abs())
+            .fold(0.0, f64::max);
+        println!("max p err {e:.3e} of {:.3e}", 1000.0 * 9.81 * 0.9);
+        for w in 0..s.walls.len() {
+            let x = s.walls.x[w];
+            if x[0] < 0.0 && x[1] > 0.6 {
+                println!(
+                    "wall {:?} p {:.2} exact {:.2}",
+                    x,
+                    s.walls.p[w],
+                    1000.0 * 9.81 * (0.9 - x[1])
+                );
+            }
+        }
     }
 }

@@ -1,0 +1,85 @@
+//! Small scenes for the tests and benchmarks (the bench-suite holds the real cases).
+
+use sph_core::geometry::{lattice_box, wall_layers_box};
+use sph_core::scene::fluid_from_positions;
+use sph_core::{ParticleSet, Physics, Scene, Vector};
+use std::f64::consts::PI;
+
+/// Taylor-Green vortex on the periodic unit square, `n` particles a side, `nu = 1 / re`.
+pub fn taylor_green(n: usize, re: f64) -> Scene<2> {
+    let dx = 1.0 / n as f64;
+    let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), dx);
+    let fluid = fluid_from_positions(&pts, dx, 1.0, taylor_green_velocity, |x| {
+        -0.25 * ((4.0 * PI * x[0]).cos() + (4.0 * PI * x[1]).cos())
+    });
+    Scene {
+        name: "taylor-green".into(),
+        domain_min: Vector::<2>::zeros(),
+        domain_max: Vector::<2>::new(1.0, 1.0),
+        dx,
+        rho0: 1.0,
+        c0: 10.0,
+        background_pressure: 0.0,
+        u_ref: 1.0,
+        physics: Physics {
+            viscosity: Some(1.0 / re),
+            periodic: [true, true],
+            ..Default::default()
+        },
+        fluid,
+        walls: ParticleSet::new(),
+        t_end: 1.0,
+    }
+}
+
+/// The Taylor-Green velocity at t = 0 (U = 1).
+pub fn taylor_green_velocity(x: &Vector<2>) -> Vector<2> {
+    let (a, b) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
+    Vector::<2>::new(-a.cos() * b.sin(), a.sin() * b.cos())
+}
+
+/// Water at rest, `n` particles deep (depth `h`), in an open tank `width` wide with three
+/// wall layers, gravity 9.81, hydrostatic pressure.
+pub fn hydrostatic_tank(n: usize, depth: f64, width: f64) -> Scene<2> {
+    let (rho0, g) = (1000.0, 9.81);
+    let dx = depth / n as f64;
+    let width = (width / dx).round() * dx;
+    let height = ((1.2 * depth) / dx).round() * dx;
+    let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(width, depth), dx);
+    let fluid = fluid_from_positions(
+        &pts,
+        dx,
+        rho0,
+        |_| Vector::zeros(),
+        |x| rho0 * g * (depth - x[1]),
+    );
+    let layers = 3;
+    let wpts = wall_layers_box(
+        Vector::<2>::zeros(),
+        Vector::<2>::new(width, height),
+        dx,
+        layers,
+        [[true, true], [true, false]],
+    );
+    let walls = fluid_from_positions(&wpts, dx, rho0, |_| Vector::zeros(), |_| 0.0);
+    let ext = layers as f64 * dx;
+    Scene {
+        name: "hydrostatic".into(),
+        domain_min: Vector::<2>::new(-ext, -ext),
+        domain_max: Vector::<2>::new(width + ext, height),
+        dx,
+        rho0,
+        c0: 10.0 * (g * depth).sqrt(),
+        background_pressure: 0.0,
+        u_ref: (g * depth).sqrt(),
+        physics: Physics {
+            gravity: Some(Vector::<2>::new(0.0, -g)),
+            walls: true,
+            free_surface: true,
+            ..Default::default()
+        },
+        fluid,
+        walls,
+        t_end: 1.0,
+    }
+}
