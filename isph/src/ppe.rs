@@ -194,3 +194,181 @@ pub fn assemble<K: KernelShape, const D: usize>(inp: &PpeInput<'_, K, D>) -> Ppe
         wall_row,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linear::{SolverChoice, SparseSystem};
+    use sph_core::geometry::{lattice_box, wall_layers_box};
+    use sph_core::kernel::WendlandC2;
+    use sph_core::GridSpec;
+    use std::f64::consts::PI;
+
+    struct Layout {
+        kernel: Kernel<WendlandC2, 2>,
+        x: Vec<Vector<2>>,
+        vol: Vec<f64>,
+        list: CellList<2>,
+        wx: Vec<Vector<2>>,
+        wvol: Vec<f64>,
+        wlist: CellList<2>,
+    }
+
+    /// The unit square at `n` a side, with three wall layers below it when `walls`.
+    fn layout(n: usize, walls: bool) -> Layout {
+        let dx = 1.0 / n as f64;
+        let kernel = Kernel::<WendlandC2, 2>::new(1.5 * dx);
+        let x = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), dx);
+        let wx = if walls {
+            wall_layers_box(
+                Vector::<2>::zeros(),
+                Vector::<2>::new(1.0, 1.0),
+                dx,
+                3,
+                [[false, false], [true, false]],
+            )
+        } else {
+            Vec::new()
+        };
+        let spec = GridSpec::new(
+            Vector::<2>::new(-0.2, -0.2),
+            Vector::<2>::new(1.2, 1.2),
+            kernel.support(),
+            [false, false],
+        )
+        .unwrap();
+        let mut list = CellList::new(spec.clone());
+        list.build(&x);
+        let mut wlist = CellList::new(spec);
+        wlist.build(&wx);
+        Layout {
+            kernel,
+            vol: vec![dx * dx; x.len()],
+            wvol: vec![dx * dx; wx.len()],
+            x,
+            list,
+            wx,
+            wlist,
+        }
+    }
+
+    fn system(l: &Layout, role: &[Role], source: &[f64], dry: &[bool]) -> Ppe {
+        let h = l.kernel.h;
+        let grad = vec![Vector::<2>::zeros(); l.wx.len()];
+        assemble(&PpeInput {
+            kernel: &l.kernel,
+            eta2: 1e-4 * h * h,
+            fluid_x: &l.x,
+            fluid_vol: &l.vol,
+            fluid_list: &l.list,
+            role,
+            source,
+            wall_x: &l.wx,
+            wall_vol: &l.wvol,
+            wall_list: &l.wlist,
+            wall_gradient: &grad,
+            wall_dry: dry,
+        })
+    }
+
+    #[test]
+    fn laplacian_of_a_quadratic_is_four_in_the_interior() {
+        let l = layout(40, false);
+        let n = l.x.len();
+        let ppe = system(&l, &vec![Role::Unknown; n], &vec![0.0; n], &[]);
+        assert!(ppe.a.asymmetry() < 1e-12, "asymmetry {}", ppe.a.asymmetry());
+        let p: Vec<f64> = l.x.iter().map(|x| x.norm_squared()).collect();
+        let mut ap = vec![0.0; n];
+        ppe.a.mul(&p, &mut ap);
+        let support = l.kernel.support();
+        let mut worst = 0.0f64;
+        for (i, x) in l.x.iter().enumerate() {
+            if x.iter().all(|&c| c > support && c < 1.0 - support) {
+                // The rows hold -V_i lap p.
+                let lap = -ap[i] / l.vol[i];
+                worst = worst.max((lap - 4.0).abs());
+            }
+        }
+        println!("interior Laplacian of x^2 + y^2: max |lap - 4| = {worst:.3e}");
+        // The lattice second moment of the Wendland C2 kernel at h = 1.5 dx is 0.3% low.
+        assert!(worst < 0.02, "{worst}");
+    }
+
+    /// `-lap p = 2 pi^2 p` for `p = sin(pi x) cos(pi y)`: Dirichlet values on the particles
+    /// within a support of the left, right and top sides, the homogeneous Neumann condition
+    /// dp/dy = 0 at y = 0 by wall particles. Returns the largest error over the largest value.
+    fn manufactured(n: usize, solver: SolverChoice) -> (f64, Vec<f64>, SparseSystem, Vec<f64>) {
+        let l = layout(n, true);
+        let support = l.kernel.support();
+        let exact = |x: &Vector<2>| (PI * x[0]).sin() * (PI * x[1]).cos();
+        let role: Vec<Role> =
+            l.x.iter()
+                .map(|x| {
+                    if x[0] < support || x[0] > 1.0 - support || x[1] > 1.0 - support {
+                        Role::Dirichlet(exact(x))
+                    } else {
+                        Role::Unknown
+                    }
+                })
+                .collect();
+        let source: Vec<f64> = l.x.iter().map(|x| 2.0 * PI * PI * exact(x)).collect();
+        let ppe = system(&l, &role, &source, &[]);
+        let mut sol = vec![0.0; ppe.b.len()];
+        let rep = solver
+            .build(1e-12, 5000)
+            .solve(&ppe.a, &ppe.b, &mut sol)
+            .unwrap();
+        assert!(rep.residual < 1e-10, "{solver}: residual {}", rep.residual);
+        let mut err = 0.0f64;
+        for (i, x) in l.x.iter().enumerate() {
+            if let Some(r) = ppe.fluid_row[i] {
+                err = err.max((sol[r] - exact(x)).abs());
+            }
+        }
+        (err, sol, ppe.a, ppe.b)
+    }
+
+    #[test]
+    fn manufactured_poisson_problem_converges_with_resolution() {
+        let (e1, ..) = manufactured(20, SolverChoice::Lu);
+        let (e2, ..) = manufactured(40, SolverChoice::Lu);
+        println!(
+            "max error {e1:.3e} (N = 20) -> {e2:.3e} (N = 40), order {:.2}",
+            (e1 / e2).log2()
+        );
+        // Measured: 2.1e-2 -> 1.4e-2 (order 0.6). At fixed h / dx the SPH Laplacian keeps the
+        // lattice-moment error of its kernel (0.3% here) and the averaged Neumann rows are
+        // first order, so the order is below 2.
+        assert!(e2 < 0.75 * e1 && e2 < 0.02, "{e1} -> {e2}");
+    }
+
+    #[test]
+    fn every_solver_gives_the_same_solution_with_a_true_residual_below_tolerance() {
+        let (_, lu, a, b) = manufactured(24, SolverChoice::Lu);
+        assert!(a.asymmetry() < 1e-12, "asymmetry {}", a.asymmetry());
+        let scale = lu.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for choice in [SolverChoice::Cholesky, SolverChoice::Bicgstab] {
+            let mut x = vec![0.0; b.len()];
+            let tol = 1e-12;
+            let rep = choice.build(tol, 5000).solve(&a, &b, &mut x).unwrap();
+            let diff = x
+                .iter()
+                .zip(&lu)
+                .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+            println!(
+                "{choice}: {} iterations, residual {:.2e}, |x - x_lu| {diff:.2e}",
+                rep.iterations, rep.residual
+            );
+            assert!(diff < 1e-8 * scale, "{choice}: differs from LU by {diff}");
+            assert!(rep.residual <= tol * 1.0001 || choice != SolverChoice::Bicgstab);
+            assert!((rep.residual - a.relative_residual(&x, &b)).abs() < 1e-15);
+        }
+        // A looser tolerance is met by the true residual, from a nonzero initial guess.
+        let mut x = vec![1.0; b.len()];
+        let rep = SolverChoice::Bicgstab
+            .build(1e-6, 5000)
+            .solve(&a, &b, &mut x)
+            .unwrap();
+        assert!(rep.residual < 1e-6 && rep.iterations > 0, "{rep:?}");
+    }
+}

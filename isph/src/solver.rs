@@ -287,7 +287,6 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let (f, w) = (&self.fluid, &self.walls);
         let (fl, wl) = (&self.fluid_list, &self.wall_list);
         let has_walls = self.has_walls;
-        let limit = self.opts.surface_threshold * D as f64;
         par_gather(&mut self.surface, |i, out| {
             let xi = f.x[i];
             let pair = |(dr, c): (f64, Vector<D>), vol: f64, d: Vector<D>, r: f64| {
@@ -314,7 +313,6 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             } else {
                 Vector::zeros()
             };
-            let _ = limit;
             *out = Surface { div_r, normal };
         });
     }
@@ -777,12 +775,12 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         }
         t.time("integrate", || {
             let shifting = self.opts.shifting;
-            for i in 0..n {
-                let mut dx = (v_old[i] + self.fluid.v[i]) * (0.5 * dt);
+            let f = &mut self.fluid;
+            for (i, (x, (v0, v1))) in f.x.iter_mut().zip(v_old.iter().zip(&f.v)).enumerate() {
+                *x += (v0 + v1) * (0.5 * dt);
                 if shifting {
-                    dx += self.shift[i];
+                    *x += self.shift[i];
                 }
-                self.fluid.x[i] += dx;
             }
             let spec = self.fluid_list.spec().clone();
             for x in &mut self.fluid.x {
@@ -972,8 +970,9 @@ impl<K: KernelShape, const D: usize> Solver<D> for Isph<K, D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenes::hydrostatic_tank;
+    use crate::scenes::{hydrostatic_tank, taylor_green, taylor_green_velocity};
     use sph_core::kernel::WendlandC2;
+    use std::f64::consts::PI;
 
     fn isph(scene: &Scene<2>, opts: &[&str]) -> Isph<WendlandC2, 2> {
         let mut om =
@@ -982,43 +981,109 @@ mod tests {
         Isph::<WendlandC2, 2>::with_options(scene, o).unwrap()
     }
 
+    fn max_abs(v: &[f64]) -> f64 {
+        v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+    }
+
     #[test]
-    fn debug_hydrostatic() {
-        let scene = hydrostatic_tank(20, 0.9, 1.0);
-        let mut s = isph(&scene, &[]);
-        for _ in 0..5 {
-            s.step().unwrap();
-            let (mut vm, mut im) = (0.0, 0);
-            for i in 0..s.fluid.len() {
-                if s.fluid.v[i].norm() > vm {
-                    vm = s.fluid.v[i].norm();
-                    im = i;
-                }
-            }
-            let i = im;
-            println!(
-                "t {:.4} vmax {:.3e} at {:?} v {:?} p {:.2} divr {:.3} role {:?}",
-                s.time, vm, s.fluid.x[i], s.fluid.v[i], s.fluid.p[i], s.surface[i].div_r, s.role[i]
-            );
+    fn a_projection_removes_divergence_and_keeps_a_solenoidal_field() {
+        let scene = taylor_green(32, 1e6);
+        // A solenoidal field stays solenoidal. (A step short enough that the particles do
+        // not move: the divergence is measured on the lattice the projection saw.)
+        let mut s = isph(&scene, &["shifting=off"]);
+        s.project(1e-6).unwrap();
+        s.refresh_neighbours();
+        let d0 = max_abs(&s.velocity_divergence());
+        assert!(
+            d0 < 1e-2,
+            "divergence of the projected Taylor-Green field {d0}"
+        );
+        // A field with a gradient part: the projection removes it.
+        let mut s = isph(&scene, &["shifting=off", "solver=lu"]);
+        for (x, v) in s.fluid.x.clone().iter().zip(s.fluid_mut().v.iter_mut()) {
+            let (a, b) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
+            *v = taylor_green_velocity(x)
+                + Vector::<2>::new(a.cos() * b.sin(), a.sin() * b.cos()) * (0.3 * 2.0 * PI);
         }
-        let e = s
+        let before = max_abs(&s.velocity_divergence());
+        s.project(1e-6).unwrap();
+        s.refresh_neighbours();
+        let after = max_abs(&s.velocity_divergence());
+        println!("divergence {before:.3e} -> {after:.3e} (solenoidal: {d0:.3e})");
+        // Approximate projection: div(grad) and the SPH Laplacian differ at O((k h)^2), 4% here.
+        assert!(after < 0.06 * before, "divergence {before} -> {after}");
+    }
+
+    #[test]
+    fn taylor_green_decays_at_the_viscous_rate() {
+        let re = 50.0;
+        let scene = taylor_green(24, re);
+        let mut s = isph(&scene, &[]);
+        s.set_end_time(0.2);
+        let mut iterations = 0;
+        while s.time() < 0.2 - 1e-12 {
+            iterations += s.step().unwrap().iterations;
+        }
+        assert!(iterations > 0);
+        let vmax = s.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let exact = (-8.0 * PI * PI / re * 0.2).exp();
+        println!("max speed {vmax:.5} vs {exact:.5} in {} steps", s.steps());
+        assert!(((vmax - exact) / exact).abs() < 0.03, "{vmax} vs {exact}");
+        let st = s.ppe_stats();
+        assert!(st.max_residual < 1e-8, "residual {}", st.max_residual);
+        assert!(s.timings().ran("ppe_assembly") && s.timings().ran("ppe_solve"));
+        assert!(!s.timings().ran("free_surface") && !s.timings().ran("walls"));
+    }
+
+    #[test]
+    fn hydrostatic_tank_stays_at_rest() {
+        let scene = hydrostatic_tank(10, 0.5, 0.6);
+        let mut s = isph(&scene, &[]);
+        for _ in 0..40 {
+            s.step().unwrap();
+        }
+        let vmax = s.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let (rho, g, h) = (1000.0, 9.81, 0.5);
+        let perr = s
             .fluid
             .x
             .iter()
             .zip(&s.fluid.p)
-            .map(|(x, p)| (p - 1000.0 * 9.81 * (0.9 - x[1])).abs())
-            .fold(0.0, f64::max);
-        println!("max p err {e:.3e} of {:.3e}", 1000.0 * 9.81 * 0.9);
-        for w in 0..s.walls.len() {
-            let x = s.walls.x[w];
-            if x[0] < 0.0 && x[1] > 0.6 {
-                println!(
-                    "wall {:?} p {:.2} exact {:.2}",
-                    x,
-                    s.walls.p[w],
-                    1000.0 * 9.81 * (0.9 - x[1])
-                );
-            }
+            .map(|(x, p)| (p - rho * g * (h - x[1])).abs())
+            .fold(0.0, f64::max)
+            / (rho * g * h);
+        println!("max speed {vmax:.3e}, pressure error {perr:.3e}");
+        assert!(vmax < 1e-3 * (g * h).sqrt(), "{vmax}");
+        assert!(perr < 0.02, "{perr}");
+        assert!(s.timings().ran("free_surface"));
+    }
+
+    #[test]
+    fn options_reject_unknown_keys_and_bad_values() {
+        let scene = taylor_green(8, 100.0);
+        for bad in ["solvr=lu", "solver=gmres", "source=x", "tol=0", "hdx=0.1"] {
+            let mut om = OptionMap::parse(&[bad.to_string()]).unwrap();
+            let e = crate::new_solver(&scene, &mut om).err().expect(bad);
+            assert!(matches!(e, SolverError::Option(_)), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn checkpoint_restart_is_bit_for_bit() {
+        let scene = taylor_green(12, 100.0);
+        let mut a = isph(&scene, &[]);
+        for _ in 0..5 {
+            a.step().unwrap();
+        }
+        let cp = a.checkpoint();
+        for _ in 0..5 {
+            a.step().unwrap();
+        }
+        let mut b = isph(&scene, &[]);
+        b.restore(&cp).unwrap();
+        for _ in 0..5 {
+            b.step().unwrap();
+        }
+        assert_eq!(a.fields().fluid, b.fields().fluid);
     }
 }
