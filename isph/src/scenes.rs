@@ -83,3 +83,49 @@ pub fn hydrostatic_tank(n: usize, depth: f64, width: f64) -> Scene<2> {
         t_end: 1.0,
     }
 }
+
+/// Dam break (Martin & Moyce 1952): a column `a` wide and `2a` high (a = 0.146 m, `n`
+/// particles across it) against the left wall of a tank `4a` long, free-slip walls.
+pub fn dam_break(n: usize) -> Scene<2> {
+    let (rho0, g, a) = (1000.0, 9.81, 0.146);
+    let dx = a / n as f64;
+    let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(a, 2.0 * a), dx);
+    let fluid = fluid_from_positions(
+        &pts,
+        dx,
+        rho0,
+        |_| Vector::zeros(),
+        |x| rho0 * g * (2.0 * a - x[1]),
+    );
+    let (width, height) = (4.0 * a, 3.0 * a);
+    let layers = 3;
+    let wpts = wall_layers_box(
+        Vector::<2>::zeros(),
+        Vector::<2>::new(width, height),
+        dx,
+        layers,
+        [[true, true], [true, false]],
+    );
+    let walls = fluid_from_positions(&wpts, dx, rho0, |_| Vector::zeros(), |_| 0.0);
+    let ext = layers as f64 * dx;
+    Scene {
+        name: "dam-break".into(),
+        domain_min: Vector::<2>::new(-ext, -ext),
+        domain_max: Vector::<2>::new(width + ext, height),
+        dx,
+        rho0,
+        c0: 10.0 * (2.0 * g * 2.0 * a).sqrt(),
+        background_pressure: 0.0,
+        u_ref: (2.0 * g * 2.0 * a).sqrt(),
+        physics: Physics {
+            gravity: Some(Vector::<2>::new(0.0, -g)),
+            walls: true,
+            wall_slip: sph_core::boundary::WallSlip::FreeSlip,
+            free_surface: true,
+            ..Default::default()
+        },
+        fluid,
+        walls,
+        t_end: 1.0,
+    }
+}

@@ -445,33 +445,36 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         }
     }
 
-    /// Walls whose Neumann extrapolation of the previous pressure is negative: above a free
-    /// surface, where they would pull the fluid up the wall; they are held at zero.
+    /// Walls above the free surface: no fluid neighbour lies level with them or higher
+    /// (along gravity). Their Neumann extrapolation would be a suction that pulls the fluid up
+    /// the wall; they are left out (air to the fluid). A geometric test, so that the set does
+    /// not flicker from step to step.
     fn dry_walls(&self) -> Vec<bool> {
+        let Some(g) = self.accel.filter(|g| g.norm() > 0.0) else {
+            return Vec::new();
+        };
         if !(self.has_walls && self.free_surface) {
             return Vec::new();
         }
+        let up = -g / g.norm();
         let k = &self.kernel;
         let support = k.support();
-        let g = self.accel.unwrap_or_else(Vector::zeros) * self.rho0;
         let f = &self.fluid;
         let fl = &self.fluid_list;
-        let wa = self.walls.vector("a");
-        let rho0 = self.rho0;
+        let tol = 0.5 * self.dx;
         let mut out = vec![false; self.walls.len()];
         par_gather(&mut out, |w, o| {
-            let gw = wa.map_or(g, |a| g - a[w] * rho0);
-            let (sw, sp) = fl.fold_neighbours(
+            let (any, level) = fl.fold_neighbours(
                 &self.walls.x[w],
                 &f.x,
                 support,
-                (0.0, 0.0),
-                |(sw, sp), j, d, r| {
-                    let wk = k.w(r);
-                    (sw + wk, sp + wk * (f.p[j] + gw.dot(&d)))
+                (false, false),
+                |(_, level), _, d, _| {
+                    // d = x_w - x_f: the fluid is level or above when up . d <= tol.
+                    (true, level || up.dot(&d) <= tol)
                 },
             );
-            *o = sw > 0.0 && sp < 0.0;
+            *o = any && !level;
         });
         out
     }
@@ -1056,6 +1059,39 @@ mod tests {
         assert!(vmax < 1e-3 * (g * h).sqrt(), "{vmax}");
         assert!(perr < 0.02, "{perr}");
         assert!(s.timings().ran("free_surface"));
+    }
+
+    #[test]
+    #[ignore]
+    fn debug_dam_break() {
+        let scene = crate::scenes::dam_break(20);
+        let mut s = isph(&scene, &[]);
+        for k in 0..200 {
+            s.step().unwrap();
+            if k % 5 != 0 {
+                continue;
+            }
+            let (mut vm, mut im) = (0.0, 0);
+            for i in 0..s.fluid.len() {
+                if s.fluid.v[i].norm() > vm {
+                    vm = s.fluid.v[i].norm();
+                    im = i;
+                }
+            }
+            let i = im;
+            println!(
+                "t {:.4} vmax {:.3e} id {} at {:?} v {:?} p {:.2} divr {:.3} role {:?} ndry {}",
+                s.time,
+                vm,
+                s.fluid.id[i],
+                s.fluid.x[i],
+                s.fluid.v[i],
+                s.fluid.p[i],
+                s.surface[i].div_r,
+                s.role[i],
+                s.dry.iter().filter(|d| **d).count()
+            );
+        }
     }
 
     #[test]
