@@ -69,6 +69,9 @@ pub struct IsphOptions {
     /// Distance of the free surface outside its particles, in spacings (`surface_offset`):
     /// the surface particles hold the hydrostatic pressure of that depth.
     pub surface_offset: f64,
+    /// First-order correction of the Laplacian where the free surface cuts the support, with
+    /// the previous pressure gradient (`surface_correction`).
+    pub surface_correction: bool,
 }
 
 impl IsphOptions {
@@ -91,6 +94,7 @@ impl IsphOptions {
             grad_correction: opts.take("grad_correction", true)?,
             surface_threshold: opts.take("surface_threshold", 0.75)?,
             surface_offset: opts.take("surface_offset", 0.5)?,
+            surface_correction: opts.take("surface_correction", true)?,
         };
         opts.finish()?;
         let bad = |m: String| Err(SolverError::Option(m));

@@ -322,7 +322,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         // Where the support is cut by the free surface the Laplacian of a linear field is not
         // zero: the first-order term (sum_j a_ij r_ij) . grad p is moved to the source, with
         // the gradient of the previous pressure.
-        let lagged = self.free_surface;
+        let lagged = self.free_surface && self.opts.surface_correction;
         self.dry = self.dry_walls();
         let mut gl = std::mem::take(&mut self.grad_p);
         if lagged {
@@ -648,8 +648,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         self.grad_p = g;
     }
 
-    /// Shifting displacement (Lind et al. 2012): `dr = -A h U dt grad C` (U: the largest
-    /// current speed), with the
+    /// Shifting displacement (Lind et al. 2012): `dr = -A h U dt grad C`, with the
     /// anti-clustering weight `1 + 0.2 (W / W(dx))^4`; tangential only near a free surface.
     fn shifting_pass(&mut self, dt: f64) {
         let k = &self.kernel;
@@ -658,8 +657,15 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let (fl, wl) = (&self.fluid_list, &self.wall_list);
         let has_walls = self.has_walls;
         let vmax = f.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        // The current largest speed (not the reference one): a fluid at rest is not shifted.
-        let coef = self.opts.shift_coeff * k.h * vmax * dt;
+        // With a free surface the current largest speed, so that a fluid at rest is not
+        // shifted (it would move its surface); otherwise the reference speed as well, so that
+        // the particles stay regular while a flow decays.
+        let speed = if self.free_surface {
+            vmax
+        } else {
+            vmax.max(self.u_ref)
+        };
+        let coef = self.opts.shift_coeff * k.h * speed * dt;
         let w_dx = k.w(self.dx);
         let max_shift = 0.2 * self.dx;
         let surf = &self.surface;
@@ -679,8 +685,13 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             let mut c = fl.fold_neighbours(&xi, &f.x, support, Vector::zeros(), |a, j, d, r| {
                 pair(a, f.vol[j], d, r)
             });
+            // Direction away from the walls (zero without wall neighbours).
+            let mut away = Vector::<D>::zeros();
             if has_walls {
                 c = wl.fold_neighbours(&xi, &w.x, support, c, |a, j, d, r| pair(a, w.vol[j], d, r));
+                away = wl.fold_neighbours(&xi, &w.x, support, away, |a, j, d, r| {
+                    a + d * (w.vol[j] * k.w(r))
+                });
             }
             let mut s = -c * coef;
             if free_surface && surf[i].div_r < near {
@@ -688,6 +699,15 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                 s -= n * n.dot(&s);
                 if surf[i].div_r < limit {
                     s *= 0.5;
+                }
+            }
+            // Never towards a wall (the free-surface tangent at a wall corner points into it).
+            let an = away.norm();
+            if an > 0.0 {
+                let nw = away / an;
+                let into = s.dot(&nw);
+                if into < 0.0 {
+                    s -= nw * into;
                 }
             }
             let sn = s.norm();
@@ -1061,10 +1081,12 @@ mod tests {
         assert!(s.timings().ran("free_surface"));
     }
 
+    /// Prints the fastest particle every 5 steps of a dam break (N = 40): a diagnostic of the
+    /// open problem at the top of the left wall, where the run blows up near t = 0.12.
     #[test]
     #[ignore]
-    fn debug_dam_break() {
-        let scene = crate::scenes::dam_break(20);
+    fn dam_break_trace() {
+        let scene = crate::scenes::dam_break(40);
         let mut s = isph(&scene, &[]);
         for k in 0..200 {
             s.step().unwrap();
