@@ -356,6 +356,9 @@ pub fn run_with<const D: usize>(
     if stats.iterations > 0 {
         all_params.insert("linear_iterations".into(), stats.iterations.into());
     }
+    for (k, v) in solver.run_stats() {
+        all_params.insert(k.to_string(), json(v));
+    }
     let summary = RunSummary {
         case: info.name.to_string(),
         variant: req.variant.clone(),

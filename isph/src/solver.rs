@@ -9,9 +9,8 @@
 //! (`u = u* - dt grad p / rho0`), `integrate` (positions with the mean of the old and new
 //! velocities, then shifting), `diagnostics` (blow-up checks).
 //!
-//! Two further entries of `timings` are counts, not seconds: `ppe_iterations` (Krylov
-//! iterations summed over the run) and `ppe_residual_max` (the largest true relative residual
-//! of any solve).
+//! `run_stats` reports `ppe_solves`, `ppe_iterations` (Krylov iterations summed over the run)
+//! and `ppe_residual_max` (the largest true relative residual of any solve).
 
 use crate::linear::{LinearSolver, SolveReport};
 use crate::options::{IsphOptions, SourceChoice};
@@ -757,10 +756,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         self.stats.rows = rows;
         self.timings.add("ppe_factorisation", rep.factorisation_s);
         self.timings.add("ppe_solve", rep.solve_s);
-        self.timings.add("ppe_iterations", rep.iterations as f64);
         if rep.residual > self.stats.max_residual {
-            self.timings
-                .add("ppe_residual_max", rep.residual - self.stats.max_residual);
             self.stats.max_residual = rep.residual;
         }
     }
@@ -930,6 +926,14 @@ impl<K: KernelShape, const D: usize> Solver<D> for Isph<K, D> {
 
     fn smoothing_length(&self) -> f64 {
         self.kernel.h
+    }
+
+    fn run_stats(&self) -> Vec<(&'static str, f64)> {
+        vec![
+            ("ppe_solves", self.stats.solves as f64),
+            ("ppe_iterations", self.stats.iterations as f64),
+            ("ppe_residual_max", self.stats.max_residual),
+        ]
     }
 
     fn checkpoint(&self) -> Checkpoint<D> {

@@ -202,6 +202,12 @@ pub trait Solver<const D: usize> {
     fn name(&self) -> &'static str;
     /// The smoothing length.
     fn smoothing_length(&self) -> f64;
+    /// Method-specific run statistics that are not seconds (e.g. linear-solver iterations
+    /// and the largest true residual), by name, for the run summary. Methods without any
+    /// return none.
+    fn run_stats(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
     /// The full state, for a bit-for-bit restart.
     fn checkpoint(&self) -> Checkpoint<D>;
     /// Restores a state written by [`checkpoint`](Self::checkpoint) of the same scene and options.
