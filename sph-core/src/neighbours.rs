@@ -211,9 +211,18 @@ impl<const D: usize> GridSpec<D> {
             for a in 0..D {
                 if self.periodic[a] {
                     let l = self.length[a];
-                    let mut r = (x[a] - self.origin[a]).rem_euclid(l);
-                    if r >= l {
-                        r = 0.0;
+                    let mut r = x[a] - self.origin[a];
+                    // One image away is the common case; fmod only beyond it.
+                    if r < 0.0 {
+                        r += l;
+                    } else if r >= l {
+                        r -= l;
+                    }
+                    if !(0.0..l).contains(&r) {
+                        r = r.rem_euclid(l);
+                        if r >= l {
+                            r = 0.0;
+                        }
                     }
                     x[a] = self.origin[a] + r;
                 }

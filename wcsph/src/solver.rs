@@ -131,7 +131,6 @@ pub struct Wcsph<K: KernelShape, const D: usize> {
     /// evaluation in the EOS pass (so the pair loops do not divide).
     pair: Vec<PairState<D>>,
     geometry: Vec<Geometry<D>>,
-    geometry_tmp: Vec<Geometry<D>>,
     rates: Vec<Rates<D>>,
     rates_tmp: Vec<Rates<D>>,
     /// Transport-velocity formulation: the summed densities, and `v~ - v` of the previous
@@ -226,7 +225,6 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             scratch,
             pair: vec![PairState::default(); n],
             geometry: vec![Geometry::default(); n],
-            geometry_tmp: Vec::with_capacity(n),
             rates: vec![Rates::default(); n],
             rates_tmp: Vec::with_capacity(n),
             summed_rho: vec![0.0; n],
@@ -267,8 +265,14 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             .iter()
             .any(|x| (0..D).any(|a| per[a] && (x[a] < lo[a] || x[a] >= lo[a] + len[a])));
         if outside {
+            // Wrap and re-index without reordering (the next evaluation sorts): probes and
+            // fields between steps then see the wrapped positions.
+            let spec = self.fluid_list.spec().clone();
+            for x in &mut self.fluid.x {
+                spec.wrap(x);
+            }
+            self.fluid_list.build(&self.fluid.x);
             self.skin = SkinTracker::new(self.skin.skin());
-            self.refresh_neighbours();
         }
     }
 
@@ -303,9 +307,9 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             if stored_live {
                 self.stored.permute(order, &mut self.scratch);
             }
-            // Rates and shifts travel with their particles (the symplectic kick reuses them).
+            // Rates and shifts travel with their particles (the PEC predictor reuses them);
+            // the geometry is recomputed before it is read.
             permute_field(&mut self.rates, order, &mut self.rates_tmp);
-            permute_field(&mut self.geometry, order, &mut self.geometry_tmp);
         }
         self.fluid_list.mark_sorted();
         self.skin.record(&self.fluid.x);
