@@ -169,7 +169,7 @@ fn unknown_options_parameters_and_unimplemented_variants_are_clear_errors() {
         e.contains("unknown option 'stesp=3'") && e.contains("known: fail_at, steps"),
         "{e}"
     );
-    for variant in ["isph", "sph-ale", "fvpm"] {
+    for variant in ["sph-ale", "fvpm"] {
         let req = RunRequest {
             case: "taylor-green".into(),
             variant: variant.into(),

@@ -38,11 +38,14 @@ fn smoke_study_writes_results_report_and_plots_and_resumes() {
         );
         assert!(seen.contains(&key), "missing run {key:?}");
     }
-    // Every wcsph run of the smoke study is stable; every isph run is a failure row with
-    // the reason.
+    // Every wcsph run of the smoke study is stable; an isph run that fails is a failure row
+    // with its reason (ISPH cannot yet run every case).
     for r in &rows {
         if r.variant == "isph" {
-            assert!(!r.stable && r.metric == "failure" && r.value.contains("not implemented"));
+            assert!(
+                r.stable || (r.metric == "failure" && !r.value.is_empty()),
+                "{r:?}"
+            );
         } else {
             assert!(r.stable, "{r:?}");
         }
