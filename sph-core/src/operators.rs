@@ -4,7 +4,8 @@
 
 use crate::kernel::{Kernel, KernelShape};
 use crate::neighbours::{par_gather, CellList};
-use crate::particles::Vector;
+use crate::particles::{ParticleSet, Vector};
+use crate::solver::Probe;
 use nalgebra::SMatrix;
 
 /// `out[i] = sum_j V_j W(x_i - x_j)` over the indexed set (with `vol`), for query points `xq`.
@@ -62,6 +63,39 @@ pub fn corrected_gradient<K: KernelShape, const D: usize>(
         });
         *o = l[i] * g;
     });
+}
+
+/// Shepard-normalised kernel interpolation of a fluid set's velocity, pressure and density
+/// at a point (CASES.md probes): `f(x) = sum_j V_j f_j W / sum_j V_j W`. `None` where no
+/// particle is within the support.
+pub fn shepard_probe<K: KernelShape, const D: usize>(
+    x: &Vector<D>,
+    fluid: &ParticleSet<D>,
+    list: &CellList<D>,
+    kernel: &Kernel<K, D>,
+) -> Option<Probe<D>> {
+    let f = fluid;
+    let (sw, sv, sp, sr) = list.fold_neighbours(
+        x,
+        &f.x,
+        kernel.support(),
+        (0.0, Vector::<D>::zeros(), 0.0, 0.0),
+        |(sw, sv, sp, sr), j, _d, r| {
+            let wv = f.vol[j] * kernel.w(r);
+            (
+                sw + wv,
+                sv + f.v[j] * wv,
+                sp + f.p[j] * wv,
+                sr + f.rho[j] * wv,
+            )
+        },
+    );
+    (sw > 0.0).then(|| Probe {
+        v: sv / sw,
+        p: sp / sw,
+        rho: sr / sw,
+        shepard: sw,
+    })
 }
 
 #[cfg(test)]

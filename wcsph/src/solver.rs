@@ -1135,29 +1135,7 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
     }
 
     fn probe(&self, x: &Vector<D>) -> Option<Probe<D>> {
-        let k = &self.kernel;
-        let f = &self.fluid;
-        let (sw, sv, sp, sr) = self.fluid_list.fold_neighbours(
-            x,
-            &f.x,
-            k.support(),
-            (0.0, Vector::<D>::zeros(), 0.0, 0.0),
-            |(sw, sv, sp, sr), j, _d, r| {
-                let wv = f.vol[j] * k.w(r);
-                (
-                    sw + wv,
-                    sv + f.v[j] * wv,
-                    sp + f.p[j] * wv,
-                    sr + f.rho[j] * wv,
-                )
-            },
-        );
-        (sw > 0.0).then(|| Probe {
-            v: sv / sw,
-            p: sp / sw,
-            rho: sr / sw,
-            shepard: sw,
-        })
+        sph_core::operators::shepard_probe(x, &self.fluid, &self.fluid_list, &self.kernel)
     }
 }
 
