@@ -21,7 +21,6 @@
 pub mod linear;
 pub mod options;
 pub mod ppe;
-pub mod scenes;
 pub mod solver;
 
 pub use options::IsphOptions;

@@ -975,8 +975,8 @@ impl<K: KernelShape, const D: usize> Solver<D> for Isph<K, D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenes::{hydrostatic_tank, taylor_green, taylor_green_velocity};
     use sph_core::kernel::WendlandC2;
+    use sph_core::samples::{hydrostatic_tank, taylor_green, taylor_green_velocity};
     use std::f64::consts::PI;
 
     fn isph(scene: &Scene<2>, opts: &[&str]) -> Isph<WendlandC2, 2> {
@@ -1068,7 +1068,7 @@ mod tests {
     #[test]
     #[ignore]
     fn dam_break_trace() {
-        let scene = crate::scenes::dam_break(40);
+        let scene = sph_core::samples::dam_break(40);
         let mut s = isph(&scene, &[]);
         for k in 0..200 {
             s.step().unwrap();

@@ -5,6 +5,7 @@
 //! | [`kernel`] | smoothing kernels (cubic, quintic, Wendland C2/C4), 1D/2D/3D |
 //! | [`particles`] | structure-of-arrays particle sets and their reordering |
 //! | [`neighbours`] | cell-linked lists, periodic minimum image, Verlet skin, parallel gather |
+//! | [`samples`] | small reference scenes for unit tests and benchmarks |
 //! | [`scene`] | scenes: domain, particles, walls, physics switches |
 //! | [`boundary`] | wall particles: Adami pressure extrapolation, no-slip / free-slip |
 //! | [`geometry`] | lattice fills (box, sphere, polygon), wall layers |
@@ -27,6 +28,7 @@ pub mod kernel;
 pub mod neighbours;
 pub mod operators;
 pub mod particles;
+pub mod samples;
 pub mod scene;
 pub mod solver;
 pub mod time;

@@ -1142,43 +1142,16 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sph_core::geometry::lattice_box;
     use sph_core::kernel::{QuinticSpline, WendlandC2};
-    use sph_core::scene::fluid_from_positions;
     use sph_core::Physics;
     use std::f64::consts::PI;
 
-    /// The Taylor-Green field on a periodic lattice, with background pressure `pb`.
-    fn taylor_green(n: usize, pb: f64, nu: f64) -> Scene<2> {
-        let dx = 1.0 / n as f64;
-        let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), dx);
-        let fluid = fluid_from_positions(&pts, dx, 1.0, tg_velocity, |x| {
-            pb - 0.25 * ((4.0 * PI * x[0]).cos() + (4.0 * PI * x[1]).cos())
-        });
-        Scene {
-            name: "tg".into(),
-            domain_min: Vector::<2>::zeros(),
-            domain_max: Vector::<2>::new(1.0, 1.0),
-            dx,
-            rho0: 1.0,
-            c0: 10.0,
-            background_pressure: pb,
-            u_ref: 1.0,
-            physics: Physics {
-                viscosity: Some(nu),
-                periodic: [true, true],
-                ..Default::default()
-            },
-            fluid,
-            walls: ParticleSet::new(),
-            t_end: 1.0,
-        }
+    /// The Taylor-Green field on a periodic lattice with viscosity `nu` (sph-core's sample).
+    fn taylor_green(n: usize, nu: f64) -> Scene<2> {
+        sph_core::samples::taylor_green(n, 1.0 / nu)
     }
 
-    fn tg_velocity(x: &Vector<2>) -> Vector<2> {
-        let (a, b) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
-        Vector::<2>::new(-a.cos() * b.sin(), a.sin() * b.cos())
-    }
+    use sph_core::samples::taylor_green_velocity as tg_velocity;
 
     /// Lagrangian acceleration of the Taylor-Green field at t = 0: b u + (u . grad) u.
     fn tg_acceleration(x: &Vector<2>, nu: f64) -> Vector<2> {
@@ -1192,7 +1165,7 @@ mod tests {
 
     fn rates_error<K: KernelShape>(n: usize, opts: &[&str]) -> (f64, f64) {
         let nu = 0.01;
-        let scene = taylor_green(n, 0.0, nu);
+        let scene = taylor_green(n, nu);
         let mut om =
             OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
         let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
@@ -1235,7 +1208,7 @@ mod tests {
 
     #[test]
     fn checkpoint_restart_is_bit_for_bit() {
-        let scene = taylor_green(16, 0.0, 0.01);
+        let scene = taylor_green(16, 0.01);
         for opts in [
             vec!["shifting=on", "cleaning=on"],
             vec![
@@ -1273,7 +1246,7 @@ mod tests {
 
     #[test]
     fn a_nan_is_a_blow_up_error_naming_the_particle() {
-        let scene = taylor_green(12, 0.0, 0.01);
+        let scene = taylor_green(12, 0.01);
         let mut s = solver(&scene, &[]);
         s.step().unwrap();
         let mut cp = s.checkpoint();
@@ -1292,7 +1265,7 @@ mod tests {
 
     #[test]
     fn periodic_scene_runs_no_wall_pass_and_stays_in_the_period() {
-        let scene = taylor_green(16, 0.0, 0.01);
+        let scene = taylor_green(16, 0.01);
         let mut s = solver(&scene, &["shifting=on"]);
         for _ in 0..40 {
             s.step().unwrap();
@@ -1319,7 +1292,7 @@ mod tests {
         }
         // Probes answer before the first step and at the lattice they reproduce the field.
         // (Shepard smoothing of the peak: error O((k h)^2), 2% here.)
-        let fresh = solver(&taylor_green(40, 0.0, 0.01), &[]);
+        let fresh = solver(&taylor_green(40, 0.01), &[]);
         let pr = fresh.probe(&Vector::<2>::new(0.25, 0.5)).unwrap();
         let ex = tg_velocity(&Vector::<2>::new(0.25, 0.5));
         assert!((pr.v - ex).norm() < 0.03, "probe {:?} vs {ex:?}", pr.v);
@@ -1327,7 +1300,7 @@ mod tests {
 
     #[test]
     fn options_reject_unknown_keys_and_bad_values() {
-        let scene = taylor_green(8, 0.0, 0.01);
+        let scene = taylor_green(8, 0.01);
         for bad in [
             "kernal=cubic-spline",
             "hdx=0.1",
@@ -1430,7 +1403,7 @@ mod tests {
 
     #[test]
     fn transport_velocity_formulation_runs_and_decays() {
-        let scene = taylor_green(20, 0.0, 0.01);
+        let scene = taylor_green(20, 0.01);
         let mut s = solver(&scene, &["tvf=on", "hdx=1.7"]);
         let ke = |s: &dyn Solver<2>| {
             let f = s.fields().fluid;

@@ -1,8 +1,9 @@
-//! Small scenes for the tests and benchmarks (the bench-suite holds the real cases).
+//! Small reference scenes for the methods' unit tests and benchmarks (the bench-suite holds
+//! the real cases, with their references and metrics).
 
-use sph_core::geometry::{lattice_box, wall_layers_box};
-use sph_core::scene::fluid_from_positions;
-use sph_core::{ParticleSet, Physics, Scene, Vector};
+use crate::geometry::{lattice_box, wall_layers_box};
+use crate::scene::fluid_from_positions;
+use crate::{ParticleSet, Physics, Scene, Vector};
 use std::f64::consts::PI;
 
 /// Taylor-Green vortex on the periodic unit square, `n` particles a side, `nu = 1 / re`.
@@ -120,7 +121,7 @@ pub fn dam_break(n: usize) -> Scene<2> {
         physics: Physics {
             gravity: Some(Vector::<2>::new(0.0, -g)),
             walls: true,
-            wall_slip: sph_core::boundary::WallSlip::FreeSlip,
+            wall_slip: crate::boundary::WallSlip::FreeSlip,
             free_surface: true,
             ..Default::default()
         },
