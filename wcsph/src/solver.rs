@@ -998,10 +998,10 @@ impl<K: KernelShape, const D: usize> Solver<D> for Wcsph<K, D> {
         }
         self.dt_step = dt;
         let t0 = std::time::Instant::now();
-        let before = self.timings.clone();
+        let before = self.timings.total();
         self.opts.integrator.step(self, self.time, dt)?;
         // Integration time is what the step took beyond the rate passes.
-        let passes = self.timings.total() - before.total();
+        let passes = self.timings.total() - before;
         self.timings
             .add("integrate", (t0.elapsed().as_secs_f64() - passes).max(0.0));
         self.dt = dt;
@@ -1185,6 +1185,8 @@ mod tests {
     fn taylor_green_rates_match_the_exact_acceleration() {
         // Exact to the kernel's truncation error: the pressure gradient and viscous term of
         // the initial field against b u + (u . grad) u, and a zero density rate (div u = 0).
+        // Measured: 2.29e-2 at N = 40 and 6.5e-3 at N = 80 (second order); the bound on e1 is
+        // the measured value with a margin, the ratio between the two is the real check.
         let (e1, d1) =
             rates_error::<QuinticSpline>(40, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
         let (e2, d2) =
