@@ -15,6 +15,8 @@
 //! | [`diagnostics`] | energies, momenta, blow-up detection |
 //! | [`io`] | CSV, VTK (.vtp), checkpoints |
 //! | [`solver`] | the `Solver` trait, options, timings |
+//! | [`frame`] | the solver frame: particles, cell lists, clock, checkpoint, probes; a method implements [`frame::Method`] and gets [`Solver`] |
+//! | [`terms`] | per-pair physics terms shared by the methods (viscosity, shifting, gradients, free surface, wall normals) |
 
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -22,6 +24,7 @@
 pub mod boundary;
 pub mod diagnostics;
 pub mod eos;
+pub mod frame;
 pub mod geometry;
 pub mod io;
 pub mod kernel;
@@ -31,6 +34,7 @@ pub mod particles;
 pub mod samples;
 pub mod scene;
 pub mod solver;
+pub mod terms;
 pub mod time;
 
 pub use kernel::{Kernel, KernelChoice, KernelShape};

@@ -1,12 +1,10 @@
-//! Discrete SPH operators shared by the methods: kernel sums (Shepard), the renormalisation
-//! (gradient-correction) matrix of Randles & Libersky (1996) / Bonet & Lok (1999), and the
-//! corrected gradient `grad f_i = L_i sum_j V_j (f_j - f_i) grad W_ij`, exact for linear fields.
+//! Discrete SPH operators shared by the methods: kernel sums (Shepard) and the Shepard probe.
+//! The renormalised gradients are in [`crate::terms::gradient`].
 
 use crate::kernel::{Kernel, KernelShape};
 use crate::neighbours::{par_gather, CellList};
 use crate::particles::{ParticleSet, Vector};
 use crate::solver::Probe;
-use nalgebra::SMatrix;
 
 /// `out[i] = sum_j V_j W(x_i - x_j)` over the indexed set (with `vol`), for query points `xq`.
 pub fn kernel_sum<K: KernelShape, const D: usize>(
@@ -20,48 +18,6 @@ pub fn kernel_sum<K: KernelShape, const D: usize>(
     let h = kernel.support();
     par_gather(out, |i, o| {
         *o = list.fold_neighbours(&xq[i], xs, h, 0.0, |s, j, _d, r| s + vol[j] * kernel.w(r));
-    });
-}
-
-/// The renormalisation matrices `L_i = (-sum_j V_j grad W_ij (x_i - x_j)^T)^{-1}` of a set on
-/// itself. Where the moment matrix is singular (isolated particles) `L_i` is the identity.
-pub fn renormalisation<K: KernelShape, const D: usize>(
-    xs: &[Vector<D>],
-    vol: &[f64],
-    list: &CellList<D>,
-    kernel: &Kernel<K, D>,
-    out: &mut [SMatrix<f64, D, D>],
-) {
-    let h = kernel.support();
-    par_gather(out, |i, o| {
-        let mut m = SMatrix::<f64, D, D>::zeros();
-        list.for_each_neighbour(&xs[i], xs, h, |j, d, r| {
-            let g = kernel.grad_w(&d, r);
-            m -= (g * vol[j]) * d.transpose();
-        });
-        *o = m.try_inverse().unwrap_or_else(SMatrix::identity);
-    });
-}
-
-/// Corrected gradient of a scalar field `f` on the set itself (`l` from [`renormalisation`];
-/// pass identity matrices for the plain difference gradient).
-pub fn corrected_gradient<K: KernelShape, const D: usize>(
-    xs: &[Vector<D>],
-    vol: &[f64],
-    f: &[f64],
-    l: &[SMatrix<f64, D, D>],
-    list: &CellList<D>,
-    kernel: &Kernel<K, D>,
-    out: &mut [Vector<D>],
-) {
-    let h = kernel.support();
-    par_gather(out, |i, o| {
-        let mut g = Vector::<D>::zeros();
-        let fi = f[i];
-        list.for_each_neighbour(&xs[i], xs, h, |j, d, r| {
-            g += kernel.grad_w(&d, r) * (vol[j] * (f[j] - fi));
-        });
-        *o = l[i] * g;
     });
 }
 
@@ -150,10 +106,17 @@ mod tests {
         // Linear field: the corrected gradient is exact everywhere, boundaries included.
         let a = Vector::<D>::from_fn(|k, _| 0.7 - 1.3 * k as f64);
         let f: Vec<f64> = xs.iter().map(|x| 2.5 + a.dot(x)).collect();
-        let mut l = vec![SMatrix::<f64, D, D>::zeros(); xs.len()];
-        renormalisation(&xs, &vol, &list, &kernel, &mut l);
+        let sets = crate::terms::gradient::Sets {
+            kernel: &kernel,
+            fluid_x: &xs,
+            fluid_vol: &vol,
+            fluid_list: &list,
+            wall_x: &[],
+            wall_vol: &[],
+            wall_list: &list,
+        };
         let mut g = vec![Vector::<D>::zeros(); xs.len()];
-        corrected_gradient(&xs, &vol, &f, &l, &list, &kernel, &mut g);
+        crate::terms::gradient::scalar_gradient(&sets, &f, &[], None, &mut g);
         for gi in &g {
             assert!(
                 (gi - a).norm() < 1e-10,

@@ -1,0 +1,646 @@
+//! The solver frame: what every particle method has, written once (DESIGN.md section 3).
+//!
+//! [`Frame`] owns the fluid and wall sets, the kernel, the cell lists with their refresh,
+//! periodic wrap and cell-order permutation, the run clock, the timings, the blow-up bounds,
+//! the physics switches of the scene, and the shared part of checkpoint and restore. A method
+//! holds only its own state and passes and implements [`Method`]: one time step
+//! ([`Method::advance`]) and how its per-particle arrays follow a reordering
+//! ([`Method::permute`]). [`Framed`] pairs the two and implements [`Solver`], so a method
+//! writes no accessor, no neighbour refresh and no checkpoint code for the shared fields.
+//!
+//! A step of [`Framed`]: `advance` (the method's passes and integration, ending with the
+//! positions moved and the step length returned) -> the clock advances -> the fluid index is
+//! brought up to date ([`AfterStep`]) -> the state is checked for a blow-up
+//! ([`check_state`]); on an error the frame keeps the state of the failed step for the
+//! caller, who wrote the last good one.
+//!
+//! The smallest method, a free-streaming one, is in this module's tests (about 40 lines).
+
+use crate::diagnostics::{check_state, BlowUpBounds};
+use crate::eos::EquationOfState;
+use crate::geometry::WALL_NORMAL;
+use crate::io::Checkpoint;
+use crate::kernel::{Kernel, KernelShape};
+use crate::neighbours::{CellList, GridSpec, SkinTracker};
+use crate::particles::{ParticleSet, PermuteScratch, Vector};
+use crate::scene::{Scene, SceneError};
+use crate::solver::{Fields, OptionMap, Probe, Solver, SolverError, StepInfo, Timings};
+use crate::time::RunClock;
+use crate::boundary::WallSlip;
+use std::time::Instant;
+
+/// What a method asks of the frame when it is built.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameConfig {
+    /// Smoothing length over particle spacing.
+    pub hdx: f64,
+    /// Verlet skin in units of the kernel support (0: the fluid is re-indexed at every
+    /// refresh).
+    pub skin: f64,
+    /// Largest allowed `|rho - rho0| / rho0` before the run is declared blown up.
+    pub max_density_deviation: f64,
+    /// Largest allowed speed over the reference speed [`Frame::u_ref`].
+    pub max_speed_ratio: f64,
+}
+
+/// How the fluid index is brought up to date after each step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AfterStep {
+    /// Positions that left a periodic axis are wrapped and the list rebuilt without
+    /// reordering (the method's next evaluation sorts): cheapest when the method refreshes
+    /// at the start of its step anyway.
+    WrapOnly,
+    /// Wrap, rebuild and sort: the method's next step starts from this index.
+    Sort,
+}
+
+/// The particles, their neighbour index, the clock and the scene's switches: the state every
+/// method shares.
+pub struct Frame<K: KernelShape, const D: usize> {
+    /// The smoothing kernel.
+    pub kernel: Kernel<K, D>,
+    /// Fluid particles, in cell order after each refresh.
+    pub fluid: ParticleSet<D>,
+    /// Wall particles (fixed, sorted by cell once).
+    pub walls: ParticleSet<D>,
+    /// Cell list of the fluid.
+    pub fluid_list: CellList<D>,
+    /// Cell list of the walls.
+    pub wall_list: CellList<D>,
+    /// Buffers reused by reorderings.
+    pub scratch: PermuteScratch<D>,
+    /// The run clock.
+    pub clock: RunClock,
+    /// Seconds per pass.
+    pub timings: Timings,
+    /// The bounds checked after each step.
+    pub bounds: BlowUpBounds<D>,
+    /// The scene's equation of state (reference density, sound speed, background pressure).
+    pub eos: EquationOfState,
+    /// Total uniform acceleration (gravity plus body force), if any.
+    pub accel: Option<Vector<D>>,
+    /// Kinematic viscosity (0 when inviscid).
+    pub nu: f64,
+    /// Tangential wall condition.
+    pub slip: WallSlip,
+    /// Whether the scene has a free surface.
+    pub free_surface: bool,
+    /// Whether the scene has walls.
+    pub has_walls: bool,
+    /// Reference speed: the scene's, or the largest initial speed if that is larger.
+    pub u_ref: f64,
+    /// Reference density.
+    pub rho0: f64,
+    /// Reference sound speed.
+    pub c0: f64,
+    /// Initial particle spacing.
+    pub dx: f64,
+    skin: SkinTracker<D>,
+    index_current: bool,
+}
+
+impl<K: KernelShape, const D: usize> Frame<K, D> {
+    /// The frame of a scene: the scene validated, the kernel of `config.hdx`, the cell lists,
+    /// the walls with their volumes `m / rho`, sorted, and checked to cover the kernel
+    /// support. The fluid is the scene's, not yet indexed: the method sets its state, then
+    /// [`Framed::start`] indexes it.
+    pub fn new(
+        scene: &Scene<D>,
+        eos: EquationOfState,
+        config: FrameConfig,
+    ) -> Result<Self, SolverError> {
+        scene.validate()?;
+        let kernel = Kernel::<K, D>::new(config.hdx * scene.dx);
+        let radius = kernel.support() * (1.0 + config.skin);
+        let spec = GridSpec::new(
+            scene.domain_min,
+            scene.domain_max,
+            radius,
+            scene.physics.periodic,
+        )?;
+        let mut walls = scene.walls.clone();
+        for w in 0..walls.len() {
+            walls.vol[w] = walls.m[w] / walls.rho[w];
+        }
+        let mut wall_list = CellList::new(spec.clone());
+        let mut scratch = PermuteScratch::default();
+        if !walls.is_empty() {
+            wall_list.build_and_sort(&mut walls, &mut scratch);
+        }
+        let u_ref = scene.u_ref.max(scene.max_initial_speed());
+        let frame = Self {
+            skin: SkinTracker::new(config.skin * kernel.support()),
+            kernel,
+            fluid: scene.fluid.clone(),
+            walls,
+            fluid_list: CellList::new(spec),
+            wall_list,
+            scratch,
+            clock: RunClock::default(),
+            timings: Timings::default(),
+            bounds: BlowUpBounds {
+                max_speed: config.max_speed_ratio * u_ref,
+                ..BlowUpBounds::from_scene(scene, config.max_density_deviation)
+            },
+            eos,
+            accel: scene.physics.acceleration(),
+            nu: scene.physics.viscosity.unwrap_or(0.0),
+            slip: scene.physics.wall_slip,
+            free_surface: scene.physics.free_surface,
+            has_walls: scene.physics.walls,
+            u_ref,
+            rho0: scene.rho0,
+            c0: scene.c0,
+            dx: scene.dx,
+            index_current: false,
+        };
+        frame.check_wall_thickness(&scene.name)?;
+        Ok(frame)
+    }
+
+    /// The wall layers must fill the kernel support of a fluid particle next to the wall,
+    /// or the wall force and the extrapolated pressure are silently truncated. Measured along
+    /// the wall normals ([`WALL_NORMAL`]); walls without normals are not checked.
+    fn check_wall_thickness(&self, scene: &str) -> Result<(), SolverError> {
+        let Some(layers) = wall_layers_along_normals(&self.walls, &self.wall_list, self.dx)
+        else {
+            return Ok(());
+        };
+        let support = self.kernel.support();
+        let thickness = layers as f64 * self.dx;
+        if thickness < support * (1.0 - 1e-9) {
+            let hdx = self.kernel.h / self.dx;
+            return Err(SolverError::Scene(SceneError::Invalid {
+                scene: scene.to_string(),
+                what: format!(
+                    "the walls are {layers} layers ({thickness:.4e} m) thick, but the kernel \
+                     {} at h/dx = {hdx:.3} reaches {support:.4e} m ({:.2} dx): the wall would \
+                     be cut off inside the support; use at least {} wall layers or a smaller \
+                     hdx",
+                    self.kernel.name(),
+                    support / self.dx,
+                    crate::geometry::layers_for_support(support, self.dx)
+                ),
+            }));
+        }
+        Ok(())
+    }
+
+    /// Wraps periodic positions and, when the skin requires it, rebuilds the fluid cell list
+    /// and reorders the fluid into cell order; `carry(order, scratch)` reorders the method's
+    /// own per-particle arrays the same way (new particle `i` is old `order[i]`; only called
+    /// when the order is not the identity). Timed as `neighbours`.
+    pub fn refresh_neighbours(&mut self, carry: impl FnOnce(&[u32], &mut PermuteScratch<D>)) {
+        let t0 = Instant::now();
+        let spec = self.fluid_list.spec().clone();
+        if self.skin.needs_rebuild(&self.fluid.x, &spec) {
+            for x in &mut self.fluid.x {
+                spec.wrap(x);
+            }
+            self.fluid_list.build(&self.fluid.x);
+            let order = self.fluid_list.order();
+            if !order.iter().enumerate().all(|(i, &k)| i as u32 == k) {
+                self.fluid.permute(order, &mut self.scratch);
+                carry(order, &mut self.scratch);
+            }
+            self.fluid_list.mark_sorted();
+            self.skin.record(&self.fluid.x);
+        }
+        self.index_current = true;
+        self.timings.add("neighbours", t0.elapsed().as_secs_f64());
+    }
+
+    /// Whether the fluid index matches the positions (no move since the last refresh).
+    pub fn index_current(&self) -> bool {
+        self.index_current
+    }
+
+    /// Declares that the fluid positions moved since the last refresh.
+    pub fn invalidate_index(&mut self) {
+        self.index_current = false;
+    }
+
+    /// Wraps positions that left the period on a periodic axis and re-indexes without
+    /// reordering, so that the state seen between steps (fields, probes) lies in the domain.
+    /// Timed as `neighbours`.
+    pub fn rewrap_if_outside(&mut self) {
+        let t0 = Instant::now();
+        let spec = self.fluid_list.spec();
+        let (lo, len, per) = (spec.origin(), spec.length(), spec.periodic());
+        let outside = self
+            .fluid
+            .x
+            .iter()
+            .any(|x| (0..D).any(|a| per[a] && (x[a] < lo[a] || x[a] >= lo[a] + len[a])));
+        if outside {
+            let spec = self.fluid_list.spec().clone();
+            for x in &mut self.fluid.x {
+                spec.wrap(x);
+            }
+            self.fluid_list.build(&self.fluid.x);
+            self.skin = SkinTracker::new(self.skin.skin());
+        }
+        self.timings.add("neighbours", t0.elapsed().as_secs_f64());
+    }
+
+    /// Runs `f` on the frame, adding its wall time to `pass`.
+    #[inline]
+    pub fn timed<R>(&mut self, pass: &'static str, f: impl FnOnce(&mut Self) -> R) -> R {
+        let t0 = Instant::now();
+        let r = f(self);
+        self.timings.add(pass, t0.elapsed().as_secs_f64());
+        r
+    }
+
+    /// The wall particles when the scene has walls, else an empty slice (a fold over them
+    /// then does nothing).
+    pub fn wall_positions(&self) -> &[Vector<D>] {
+        if self.has_walls {
+            &self.walls.x
+        } else {
+            &[]
+        }
+    }
+}
+
+/// Number of wall layers behind the fluid-facing wall particles, counted along their
+/// [`WALL_NORMAL`] where the normal is along an axis (the straight parts of a wall; corner
+/// blocks are skipped): the smallest count over the wall. `None` when the walls carry no
+/// normals or none is along an axis.
+pub fn wall_layers_along_normals<const D: usize>(
+    walls: &ParticleSet<D>,
+    wall_list: &CellList<D>,
+    dx: f64,
+) -> Option<usize> {
+    let normals = walls.vector(WALL_NORMAL)?;
+    let tol = 0.3 * dx;
+    let occupied = |p: &Vector<D>| {
+        wall_list.fold_neighbours(p, &walls.x, tol, false, |_, _, _, _| true)
+    };
+    let mut fewest: Option<usize> = None;
+    for (x, n) in walls.x.iter().zip(normals) {
+        let axis_aligned = n.iter().filter(|c| c.abs() > 1e-9).count() == 1;
+        // Fluid-facing: no wall particle one spacing towards the fluid.
+        if !axis_aligned || occupied(&(x + n * dx)) {
+            continue;
+        }
+        let mut layers = 1;
+        while layers < 1000 && occupied(&(x - n * (layers as f64 * dx))) {
+            layers += 1;
+        }
+        fewest = Some(fewest.map_or(layers, |f: usize| f.min(layers)));
+    }
+    fewest
+}
+
+/// What one step of a method did, for the frame's bookkeeping.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Advance {
+    /// The step taken.
+    pub dt: f64,
+    /// Linear-solver iterations in the step (0 when none).
+    pub iterations: u32,
+}
+
+/// A particle method on the frame: its own state and its passes.
+pub trait Method<K: KernelShape, const D: usize>: Send + Sized {
+    /// The `--variant` name.
+    const NAME: &'static str;
+    /// How the frame re-indexes the fluid after each step.
+    const AFTER_STEP: AfterStep;
+
+    /// Advances the state by one step (passes, integration, positions moved), taking the
+    /// time step from `frame.clock.fit`; the frame then advances the clock. Must not leave
+    /// the fluid index claiming to be current when positions moved.
+    fn advance(&mut self, frame: &mut Frame<K, D>) -> Result<Advance, SolverError>;
+
+    /// Reorders the method's per-particle arrays like the fluid (new `i` is old `order[i]`).
+    fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch<D>);
+
+    /// Called once after the frame has indexed the fluid for the first time.
+    fn started(&mut self, _frame: &mut Frame<K, D>) -> Result<(), SolverError> {
+        Ok(())
+    }
+
+    /// Adds the method's own values and arrays to a checkpoint that holds the shared state.
+    fn checkpoint(&self, _cp: &mut Checkpoint<D>) {}
+
+    /// Takes the method's own state from a checkpoint (its fluid has `cp.fluid.len()`
+    /// particles, in the checkpoint's order). Called before the frame replaces its state, so
+    /// an error here leaves the solver as it was: check everything before changing anything.
+    fn restore(&mut self, _cp: &Checkpoint<D>) -> Result<(), SolverError> {
+        Ok(())
+    }
+
+    /// Called after a restore, once the frame holds the checkpoint's state and has indexed
+    /// it (walls sorted).
+    fn restored(&mut self, _frame: &mut Frame<K, D>) {}
+
+    /// Method statistics that are not seconds ([`Solver::run_stats`]).
+    fn run_stats(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+}
+
+/// A method on its frame: implements [`Solver`] for every [`Method`].
+pub struct Framed<K: KernelShape, M: Method<K, D>, const D: usize> {
+    /// The shared state.
+    pub frame: Frame<K, D>,
+    /// The method's own state.
+    pub method: M,
+}
+
+/// Builds a method's framed solver from a scene and `--opt` options (for [`Solver::new`]).
+pub trait FromOptions<K: KernelShape, const D: usize>: Method<K, D> {
+    /// The solver for `scene` with the options taken from `options`.
+    fn from_options(
+        scene: &Scene<D>,
+        options: &mut OptionMap,
+    ) -> Result<Framed<K, Self, D>, SolverError>;
+}
+
+impl<K: KernelShape, M: Method<K, D>, const D: usize> Framed<K, M, D> {
+    /// Pairs a method with its frame, indexes the fluid and lets the method start.
+    pub fn start(mut frame: Frame<K, D>, mut method: M) -> Result<Self, SolverError> {
+        frame.refresh_neighbours(|order, scratch| method.permute(order, scratch));
+        method.started(&mut frame)?;
+        Ok(Self { frame, method })
+    }
+
+    /// Brings the fluid index up to date if positions moved since the last refresh.
+    pub fn ensure_index(&mut self) {
+        if !self.frame.index_current() {
+            let method = &mut self.method;
+            self.frame
+                .refresh_neighbours(|order, scratch| method.permute(order, scratch));
+        }
+    }
+}
+
+impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver<D>
+    for Framed<K, M, D>
+{
+    fn new(scene: &Scene<D>, options: &mut OptionMap) -> Result<Self, SolverError> {
+        M::from_options(scene, options)
+    }
+
+    fn step(&mut self) -> Result<StepInfo, SolverError> {
+        let adv = self.method.advance(&mut self.frame)?;
+        let frame = &mut self.frame;
+        frame.clock.advance(adv.dt);
+        match M::AFTER_STEP {
+            AfterStep::WrapOnly => frame.rewrap_if_outside(),
+            AfterStep::Sort => {
+                let method = &mut self.method;
+                frame.refresh_neighbours(|order, scratch| method.permute(order, scratch));
+            }
+        }
+        let (fluid, time, bounds) = (&frame.fluid, frame.clock.time, &frame.bounds);
+        let t0 = Instant::now();
+        let checked = check_state(fluid, time, bounds);
+        frame.timings.add("diagnostics", t0.elapsed().as_secs_f64());
+        checked?;
+        Ok(StepInfo {
+            step: frame.clock.steps,
+            time: frame.clock.time,
+            dt: adv.dt,
+            iterations: adv.iterations,
+        })
+    }
+
+    fn set_end_time(&mut self, t_end: f64) {
+        self.frame.clock.end_time = Some(t_end);
+    }
+
+    fn time(&self) -> f64 {
+        self.frame.clock.time
+    }
+
+    fn steps(&self) -> u64 {
+        self.frame.clock.steps
+    }
+
+    fn fields(&self) -> Fields<'_, D> {
+        Fields {
+            fluid: &self.frame.fluid,
+            walls: &self.frame.walls,
+        }
+    }
+
+    fn timings(&self) -> &Timings {
+        &self.frame.timings
+    }
+
+    fn name(&self) -> &'static str {
+        M::NAME
+    }
+
+    fn smoothing_length(&self) -> f64 {
+        self.frame.kernel.h
+    }
+
+    fn run_stats(&self) -> Vec<(&'static str, f64)> {
+        self.method.run_stats()
+    }
+
+    fn checkpoint(&self) -> Checkpoint<D> {
+        let f = &self.frame;
+        let mut cp = Checkpoint {
+            time: f.clock.time,
+            step: f.clock.steps,
+            fluid: f.fluid.clone(),
+            walls: f.walls.clone(),
+            values: f.clock.checkpoint_values(),
+            arrays: vec![],
+        };
+        self.method.checkpoint(&mut cp);
+        cp
+    }
+
+    fn restore(&mut self, cp: &Checkpoint<D>) -> Result<(), SolverError> {
+        if cp.walls.len() != self.frame.walls.len() {
+            return Err(SolverError::Option(
+                "checkpoint does not fit this run: wall count differs".into(),
+            ));
+        }
+        self.method.restore(cp)?;
+        let frame = &mut self.frame;
+        frame.fluid = cp.fluid.clone();
+        frame.walls = cp.walls.clone();
+        frame.clock.restore(cp);
+        frame.skin = SkinTracker::new(frame.skin.skin());
+        // The saved fluid is in the cell order of its last evaluation; re-index it (a
+        // reordering, if any, carries the method's arrays along).
+        let method = &mut self.method;
+        frame.refresh_neighbours(|order, scratch| method.permute(order, scratch));
+        if frame.has_walls {
+            frame
+                .wall_list
+                .build_and_sort(&mut frame.walls, &mut frame.scratch);
+        }
+        self.method.restored(&mut self.frame);
+        Ok(())
+    }
+
+    fn probe(&self, x: &Vector<D>) -> Option<Probe<D>> {
+        let f = &self.frame;
+        crate::operators::shepard_probe(x, &f.fluid, &f.fluid_list, &f.kernel)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eos::EquationOfState;
+    use crate::kernel::WendlandC2;
+    use crate::samples::{hydrostatic_tank, taylor_green};
+    use crate::time::{StepLimit, StepLimits};
+
+    /// The smallest method on the frame: particles stream at their velocity, nothing else.
+    /// Its whole code is the struct and the two trait impls below.
+    struct FreeStreaming {
+        cfl: f64,
+    }
+
+    impl<K: KernelShape, const D: usize> Method<K, D> for FreeStreaming {
+        const NAME: &'static str = "free-streaming";
+        const AFTER_STEP: AfterStep = AfterStep::Sort;
+
+        fn advance(&mut self, frame: &mut Frame<K, D>) -> Result<Advance, SolverError> {
+            let vmax = frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+            let limits = StepLimits {
+                cfl: self.cfl,
+                ..StepLimits::default()
+            };
+            let (dt, limit) = limits.dt(frame.kernel.h, vmax.max(frame.u_ref), 0.0, 0.0);
+            let dt = frame.clock.fit(dt, limit)?;
+            let f = &mut frame.fluid;
+            for (x, v) in f.x.iter_mut().zip(&f.v) {
+                *x += v * dt;
+            }
+            frame.invalidate_index();
+            Ok(Advance { dt, iterations: 0 })
+        }
+
+        fn permute(&mut self, _order: &[u32], _scratch: &mut PermuteScratch<D>) {}
+    }
+
+    impl<K: KernelShape, const D: usize> FromOptions<K, D> for FreeStreaming {
+        fn from_options(
+            scene: &Scene<D>,
+            options: &mut OptionMap,
+        ) -> Result<Framed<K, Self, D>, SolverError> {
+            let cfl = options.take("cfl", 0.5)?;
+            options.finish()?;
+            let config = FrameConfig {
+                hdx: 1.5,
+                skin: 0.0,
+                max_density_deviation: f64::INFINITY,
+                max_speed_ratio: 10.0,
+            };
+            let eos = EquationOfState::linear(scene.rho0, scene.c0, 0.0);
+            Framed::start(Frame::new(scene, eos, config)?, FreeStreaming { cfl })
+        }
+    }
+
+    type Streaming = Framed<WendlandC2, FreeStreaming, 2>;
+
+    #[test]
+    fn a_free_streaming_method_gets_the_solver_interface_from_the_frame() {
+        let scene = taylor_green(16, 100.0);
+        let mut s = Streaming::new(&scene, &mut OptionMap::default()).unwrap();
+        s.set_end_time(0.3);
+        let ids: Vec<u32> = s.fields().fluid.id.clone();
+        while s.time() < 0.3 {
+            s.step().unwrap();
+        }
+        assert_eq!(s.time(), 0.3, "the last step lands on the end time");
+        assert_eq!(s.name(), "free-streaming");
+        // Every particle moved by v t, wrapped into the period, and the set stays sorted by
+        // cell (a permutation of the initial ids).
+        let f = s.fields().fluid;
+        let mut sorted = f.id.clone();
+        sorted.sort_unstable();
+        let mut orig = ids;
+        orig.sort_unstable();
+        assert_eq!(sorted, orig);
+        for i in 0..f.len() {
+            let x0 = scene.fluid.x[f.id[i] as usize];
+            let mut expect = x0 + scene.fluid.v[f.id[i] as usize] * 0.3;
+            s.frame.fluid_list.spec().wrap(&mut expect);
+            assert!((f.x[i] - expect).norm() < 1e-12, "particle {i}");
+        }
+        assert!(s.timings().ran("neighbours") && s.timings().ran("diagnostics"));
+        // A probe reads the Shepard-interpolated field between steps.
+        assert!(s.probe(&Vector::<2>::new(0.5, 0.5)).is_some());
+    }
+
+    #[test]
+    fn checkpoint_and_restore_of_the_shared_state_are_bit_for_bit() {
+        let scene = taylor_green(12, 100.0);
+        let mut a = Streaming::new(&scene, &mut OptionMap::default()).unwrap();
+        for _ in 0..5 {
+            a.step().unwrap();
+        }
+        let cp = a.checkpoint();
+        for _ in 0..5 {
+            a.step().unwrap();
+        }
+        let mut b = Streaming::new(&scene, &mut OptionMap::default()).unwrap();
+        b.restore(&cp).unwrap();
+        for _ in 0..5 {
+            b.step().unwrap();
+        }
+        assert_eq!(a.time().to_bits(), b.time().to_bits());
+        assert_eq!(a.steps(), b.steps());
+        assert_eq!(a.fields().fluid, b.fields().fluid);
+        // A checkpoint of another scene is refused with the reason, the state kept.
+        let other = hydrostatic_tank(8, 0.5, 0.5);
+        let c = Streaming::new(&other, &mut OptionMap::default())
+            .unwrap()
+            .checkpoint();
+        let before = b.fields().fluid.clone();
+        let e = b.restore(&c).unwrap_err().to_string();
+        assert!(e.contains("wall count"), "{e}");
+        assert_eq!(b.fields().fluid, &before);
+    }
+
+    #[test]
+    fn a_particle_that_leaves_the_domain_is_a_blow_up_naming_it() {
+        let mut scene = hydrostatic_tank(8, 0.5, 0.5);
+        scene.fluid.v[3] = Vector::<2>::new(0.0, 40.0);
+        scene.u_ref = 50.0;
+        let mut s = Streaming::new(&scene, &mut OptionMap::default()).unwrap();
+        let err = loop {
+            match s.step() {
+                Ok(_) => continue,
+                Err(e) => break e.to_string(),
+            }
+        };
+        assert!(err.contains("id 3") && err.contains("left"), "{err}");
+        let _ = StepLimit::Cfl;
+    }
+
+    #[test]
+    fn walls_thinner_than_the_kernel_support_are_refused_naming_both() {
+        // Three layers fill 2h = 3 dx at h/dx = 1.5, not 3.6 dx at h/dx = 1.8.
+        let scene = hydrostatic_tank(8, 0.5, 0.5);
+        let eos = EquationOfState::linear(scene.rho0, scene.c0, 0.0);
+        let config = |hdx| FrameConfig {
+            hdx,
+            skin: 0.0,
+            max_density_deviation: f64::INFINITY,
+            max_speed_ratio: 10.0,
+        };
+        assert!(Frame::<WendlandC2, 2>::new(&scene, eos, config(1.5)).is_ok());
+        let e = Frame::<WendlandC2, 2>::new(&scene, eos, config(1.8))
+            .err()
+            .expect("thin walls accepted")
+            .to_string();
+        assert!(
+            e.contains("3 layers") && e.contains("wendland-c2") && e.contains("h/dx = 1.800"),
+            "{e}"
+        );
+        assert!(e.contains("at least 4 wall layers"), "{e}");
+    }
+}

@@ -1,0 +1,177 @@
+//! Free-surface detection, two ways:
+//!
+//! - the smallest eigenvalue of the moment matrix `M_i = -sum_j V_j grad W_ij x_ij^T`
+//!   (Marrone, Colagrossi, Le Touzé & Graziani 2010): 1 inside, about 1/2 at a flat surface;
+//!   below [`LAMBDA_SURFACE`] a particle is on the surface, below [`LAMBDA_NEAR`] near it
+//!   ([`min_eigenvalue`]);
+//! - the position divergence `div r_i = -sum_j V_j F_ij r^2` (Lee, Moulinec, Xu, Violeau,
+//!   Laurence & Stansby 2008): `D` inside, about `D/2` at the surface, with the outward normal
+//!   from the kernel-gradient sum ([`position_divergence`]).
+
+use crate::kernel::{Kernel, KernelShape};
+use crate::neighbours::{par_gather, CellList};
+use crate::particles::Vector;
+use crate::terms::gradient::Mat;
+
+/// Below this smallest moment eigenvalue a particle is on the free surface (Marrone et al.
+/// 2010).
+pub const LAMBDA_SURFACE: f64 = 0.55;
+/// Below this smallest moment eigenvalue a particle is near the free surface (its support is
+/// cut): Marrone et al. (2010) take 0.9... 0.95; 0.9 here.
+pub const LAMBDA_NEAR: f64 = 0.9;
+
+/// Smallest eigenvalue of the symmetric part of a matrix: closed form in 1D and 2D, cyclic
+/// Jacobi rotations above.
+pub fn min_eigenvalue<const D: usize>(m: &Mat<D>) -> f64 {
+    match D {
+        1 => m[(0, 0)],
+        2 => {
+            let (a, b, d) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+            let tr = 0.5 * (a + d);
+            let det = a * d - b * b;
+            tr - (tr * tr - det).max(0.0).sqrt()
+        }
+        _ => {
+            // Cyclic Jacobi rotations on the symmetric part (converges in a few sweeps).
+            let mut a = (m + m.transpose()) * 0.5;
+            for _ in 0..8 {
+                let mut off = 0.0;
+                for p in 0..D {
+                    for q in p + 1..D {
+                        let apq = a[(p, q)];
+                        off += apq * apq;
+                        if apq.abs() < 1e-300 {
+                            continue;
+                        }
+                        let theta = 0.5 * (a[(q, q)] - a[(p, p)]) / apq;
+                        let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                        let t = if theta == 0.0 { 1.0 } else { t };
+                        let c = 1.0 / (t * t + 1.0).sqrt();
+                        let sn = t * c;
+                        let mut rot = Mat::<D>::identity();
+                        rot[(p, p)] = c;
+                        rot[(q, q)] = c;
+                        rot[(p, q)] = sn;
+                        rot[(q, p)] = -sn;
+                        a = rot.transpose() * a * rot;
+                    }
+                }
+                if off < 1e-30 {
+                    break;
+                }
+            }
+            (0..D).map(|k| a[(k, k)]).fold(f64::INFINITY, f64::min)
+        }
+    }
+}
+
+/// The position divergence of a particle and its outward normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceIndicator<const D: usize> {
+    /// Position divergence `div r` (`D` inside a full support).
+    pub div_r: f64,
+    /// Outward unit normal where the support is cut (`div_r` below [`NEAR_FRACTION`] of `D`),
+    /// zero inside.
+    pub normal: Vector<D>,
+}
+
+impl<const D: usize> Default for SurfaceIndicator<D> {
+    fn default() -> Self {
+        Self {
+            div_r: D as f64,
+            normal: Vector::zeros(),
+        }
+    }
+}
+
+/// Fraction of `D` below which the position divergence marks a cut support (near the surface).
+pub const NEAR_FRACTION: f64 = 0.95;
+
+/// Position divergence and outward normal of every fluid particle, summed over the fluid and
+/// (possibly empty) wall neighbours (Lee et al. 2008).
+#[allow(clippy::too_many_arguments)]
+pub fn position_divergence<K: KernelShape, const D: usize>(
+    kernel: &Kernel<K, D>,
+    fluid_x: &[Vector<D>],
+    fluid_vol: &[f64],
+    fluid_list: &CellList<D>,
+    wall_x: &[Vector<D>],
+    wall_vol: &[f64],
+    wall_list: &CellList<D>,
+    out: &mut [SurfaceIndicator<D>],
+) {
+    let k = kernel;
+    let support = k.support();
+    par_gather(out, |i, out| {
+        let xi = fluid_x[i];
+        let pair = |(dr, c): (f64, Vector<D>), vol: f64, d: Vector<D>, r: f64| {
+            if r <= 0.0 {
+                return (dr, c);
+            }
+            let fr = k.f_ij(r);
+            (dr - vol * fr * r * r, c + d * (vol * fr))
+        };
+        let mut acc = fluid_list.fold_neighbours(
+            &xi,
+            fluid_x,
+            support,
+            (0.0, Vector::zeros()),
+            |a, j, d, r| pair(a, fluid_vol[j], d, r),
+        );
+        if !wall_x.is_empty() {
+            acc = wall_list.fold_neighbours(&xi, wall_x, support, acc, |a, j, d, r| {
+                pair(a, wall_vol[j], d, r)
+            });
+        }
+        let (div_r, c) = acc;
+        let cn = c.norm();
+        // Outward: the kernel-gradient sum points into the fluid.
+        let normal = if div_r < NEAR_FRACTION * D as f64 && cn > 0.0 {
+            -c / cn
+        } else {
+            Vector::zeros()
+        };
+        *out = SurfaceIndicator { div_r, normal };
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::WendlandC2;
+    use crate::terms::testing::lattice;
+
+    #[test]
+    fn smallest_eigenvalues_of_known_matrices() {
+        let m2 = Mat::<2>::new(2.0, 1.0, 1.0, 2.0);
+        assert!((min_eigenvalue(&m2) - 1.0).abs() < 1e-14);
+        let m3 = Mat::<3>::new(4.0, 1.0, 0.0, 1.0, 4.0, 0.0, 0.0, 0.0, 0.5);
+        assert!((min_eigenvalue(&m3) - 0.5).abs() < 1e-12);
+        let m3b = Mat::<3>::new(2.0, -1.0, 0.0, -1.0, 2.0, -1.0, 0.0, -1.0, 2.0);
+        let exact = 2.0 - 2f64.sqrt();
+        assert!((min_eigenvalue(&m3b) - exact).abs() < 1e-12);
+        assert_eq!(min_eigenvalue(&nalgebra::SMatrix::<f64, 1, 1>::new(0.3)), 0.3);
+    }
+
+    #[test]
+    fn position_divergence_is_d_inside_and_about_half_at_the_surface_with_outward_normals() {
+        // A block of fluid [0, 1] x [0, 0.5]: the top row is a free surface.
+        let dx = 0.02;
+        let k = Kernel::<WendlandC2, 2>::new(1.5 * dx);
+        let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(1.0, 0.5));
+        let (xs, vol, list) = lattice(lo, hi, dx, &k, (lo, Vector::<2>::new(1.0, 1.0)));
+        let mut out = vec![SurfaceIndicator::default(); xs.len()];
+        position_divergence(&k, &xs, &vol, &list, &[], &[], &list, &mut out);
+        for (x, s) in xs.iter().zip(&out) {
+            let inner = x[0] > 0.1 && x[0] < 0.9;
+            if inner && x[1] > 0.1 && x[1] < 0.4 {
+                assert!((s.div_r - 2.0).abs() < 0.03, "inside {x:?}: {}", s.div_r);
+                assert_eq!(s.normal, Vector::<2>::zeros());
+            }
+            if inner && x[1] > 0.5 - dx {
+                assert!(s.div_r > 0.8 && s.div_r < 1.4, "surface {x:?}: {}", s.div_r);
+                assert!((s.normal - Vector::<2>::new(0.0, 1.0)).norm() < 1e-9, "{:?}", s.normal);
+            }
+        }
+    }
+}
