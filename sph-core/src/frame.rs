@@ -16,6 +16,7 @@
 //!
 //! The smallest method, a free-streaming one, is in this module's tests (about 40 lines).
 
+use crate::boundary::WallSlip;
 use crate::diagnostics::{check_state, BlowUpBounds};
 use crate::eos::EquationOfState;
 use crate::geometry::WALL_NORMAL;
@@ -26,7 +27,6 @@ use crate::particles::{ParticleSet, PermuteScratch, Vector};
 use crate::scene::{Scene, SceneError};
 use crate::solver::{Fields, OptionMap, Probe, Solver, SolverError, StepInfo, Timings};
 use crate::time::RunClock;
-use crate::boundary::WallSlip;
 use std::time::Instant;
 
 /// What a method asks of the frame when it is built.
@@ -162,8 +162,7 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
     /// or the wall force and the extrapolated pressure are silently truncated. Measured along
     /// the wall normals ([`WALL_NORMAL`]); walls without normals are not checked.
     fn check_wall_thickness(&self, scene: &str) -> Result<(), SolverError> {
-        let Some(layers) = wall_layers_along_normals(&self.walls, &self.wall_list, self.dx)
-        else {
+        let Some(layers) = wall_layers_along_normals(&self.walls, &self.wall_list, self.dx) else {
             return Ok(());
         };
         let support = self.kernel.support();
@@ -274,9 +273,8 @@ pub fn wall_layers_along_normals<const D: usize>(
 ) -> Option<usize> {
     let normals = walls.vector(WALL_NORMAL)?;
     let tol = 0.3 * dx;
-    let occupied = |p: &Vector<D>| {
-        wall_list.fold_neighbours(p, &walls.x, tol, false, |_, _, _, _| true)
-    };
+    let occupied =
+        |p: &Vector<D>| wall_list.fold_neighbours(p, &walls.x, tol, false, |_, _, _, _| true);
     let mut fewest: Option<usize> = None;
     for (x, n) in walls.x.iter().zip(normals) {
         let axis_aligned = n.iter().filter(|c| c.abs() > 1e-9).count() == 1;

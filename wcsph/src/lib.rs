@@ -9,16 +9,34 @@
 //!   free-surface treatment (Marrone et al. 2010 detection).
 //! - Velocity-divergence cleaning (Tricco & Price 2012).
 //!
+//! Layout: [`method`] (the state on the sph-core frame, construction, one step, checkpoint),
+//! [`pair_state`] (the EOS pass), [`walls`], [`geometry`] (renormalisation and free-surface
+//! detection), [`rates`] (the fused sweep) with its terms in [`continuity`], [`momentum`] and
+//! [`cleaning`], [`tvf`] (transport velocity), [`integrate`]. The terms shared with other
+//! methods (Morris viscosity, shifting, gradients) are in `sph_core::terms`.
+//!
 //! Build a solver with [`new_solver`]; options are listed in [`options::WcsphOptions`].
 
 // `!(x > 0.0)` is deliberate: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod cleaning;
+pub mod continuity;
+pub mod geometry;
+pub mod integrate;
+pub mod method;
+pub mod momentum;
 pub mod options;
-pub mod solver;
+pub mod pair_state;
+pub mod rates;
+pub mod tvf;
+pub mod walls;
 
+#[cfg(test)]
+mod tests;
+
+pub use method::{Wcsph, WcsphSolver};
 pub use options::WcsphOptions;
-pub use solver::Wcsph;
 use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
 
 /// Builds a WCSPH solver for a scene from `--opt` options (the kernel shape is chosen at run
@@ -29,7 +47,7 @@ pub fn new_solver<const D: usize>(
 ) -> Result<Box<dyn Solver<D> + Send>, SolverError> {
     let opts = WcsphOptions::from_map(options, scene)?;
     with_kernel!(opts.kernel, K => {
-        let s: Box<dyn Solver<D> + Send> = Box::new(Wcsph::<K, D>::with_options(scene, opts)?);
+        let s: Box<dyn Solver<D> + Send> = Box::new(Wcsph::<K, D>::build(scene, opts)?);
         Ok(s)
     })
 }

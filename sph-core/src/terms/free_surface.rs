@@ -150,7 +150,10 @@ mod tests {
         let m3b = Mat::<3>::new(2.0, -1.0, 0.0, -1.0, 2.0, -1.0, 0.0, -1.0, 2.0);
         let exact = 2.0 - 2f64.sqrt();
         assert!((min_eigenvalue(&m3b) - exact).abs() < 1e-12);
-        assert_eq!(min_eigenvalue(&nalgebra::SMatrix::<f64, 1, 1>::new(0.3)), 0.3);
+        assert_eq!(
+            min_eigenvalue(&nalgebra::SMatrix::<f64, 1, 1>::new(0.3)),
+            0.3
+        );
     }
 
     #[test]
@@ -170,7 +173,11 @@ mod tests {
             }
             if inner && x[1] > 0.5 - dx {
                 assert!(s.div_r > 0.8 && s.div_r < 1.4, "surface {x:?}: {}", s.div_r);
-                assert!((s.normal - Vector::<2>::new(0.0, 1.0)).norm() < 1e-9, "{:?}", s.normal);
+                assert!(
+                    (s.normal - Vector::<2>::new(0.0, 1.0)).norm() < 1e-9,
+                    "{:?}",
+                    s.normal
+                );
             }
         }
     }

@@ -38,13 +38,26 @@ pub fn vector_term<const D: usize>(grad_w: &Vector<D>, vol: f64, dv: &Vector<D>)
 /// `M^{-1} g`, or `g` itself where `M` is singular.
 #[inline]
 pub fn renormalise<const D: usize>(moment: &Mat<D>, raw: Vector<D>) -> Vector<D> {
-    moment.try_inverse().map_or(raw, |l| l * raw)
+    renormalise_with(moment.try_inverse(), raw)
 }
 
 /// `G M^{-T}`, or `G` itself where `M` is singular.
 #[inline]
 pub fn renormalise_vector<const D: usize>(moment: &Mat<D>, raw: Mat<D>) -> Mat<D> {
-    moment.try_inverse().map_or(raw, |l| raw * l.transpose())
+    renormalise_vector_with(moment.try_inverse(), raw)
+}
+
+/// [`renormalise`] with the inverse moment matrix given (`None`: singular), for a pass that
+/// applies one inverse to several fields.
+#[inline]
+pub fn renormalise_with<const D: usize>(inverse: Option<Mat<D>>, raw: Vector<D>) -> Vector<D> {
+    inverse.map_or(raw, |l| l * raw)
+}
+
+/// [`renormalise_vector`] with the inverse moment matrix given (`None`: singular).
+#[inline]
+pub fn renormalise_vector_with<const D: usize>(inverse: Option<Mat<D>>, raw: Mat<D>) -> Mat<D> {
+    inverse.map_or(raw, |l| raw * l.transpose())
 }
 
 /// `M^{-1} g` where `M` is well conditioned: its smallest eigenvalue is at least
@@ -102,14 +115,17 @@ pub fn scalar_gradient<K: KernelShape, const D: usize>(
         let fi = f[i];
         let pair = |(m, g): (Mat<D>, Vector<D>), vol: f64, fj: f64, d: Vector<D>, r: f64| {
             let grad = d * k.f_ij(r);
-            (m - moment_term(&grad, vol, &d), g + scalar_term(&grad, vol, fj - fi))
+            (
+                m - moment_term(&grad, vol, &d),
+                g + scalar_term(&grad, vol, fj - fi),
+            )
         };
         let zero = (Mat::<D>::zeros(), Vector::<D>::zeros());
-        let acc = sets
-            .fluid_list
-            .fold_neighbours(&xi, sets.fluid_x, support, zero, |a, j, d, r| {
-                pair(a, sets.fluid_vol[j], f[j], d, r)
-            });
+        let acc =
+            sets.fluid_list
+                .fold_neighbours(&xi, sets.fluid_x, support, zero, |a, j, d, r| {
+                    pair(a, sets.fluid_vol[j], f[j], d, r)
+                });
         let (m, g) = if sets.wall_x.is_empty() {
             acc
         } else {
@@ -146,11 +162,11 @@ pub fn vector_gradient<K: KernelShape, const D: usize>(
             )
         };
         let zero = (Mat::<D>::zeros(), Mat::<D>::zeros());
-        let acc = sets
-            .fluid_list
-            .fold_neighbours(&xi, sets.fluid_x, support, zero, |a, j, d, r| {
-                pair(a, sets.fluid_vol[j], &v[j], d, r)
-            });
+        let acc =
+            sets.fluid_list
+                .fold_neighbours(&xi, sets.fluid_x, support, zero, |a, j, d, r| {
+                    pair(a, sets.fluid_vol[j], &v[j], d, r)
+                });
         let (m, g) = if sets.wall_x.is_empty() {
             acc
         } else {
@@ -244,6 +260,9 @@ mod tests {
         assert_eq!(renormalise_guarded(&m, g, 0.15), g);
         assert_eq!(renormalise(&m, g), Vector::<2>::new(1.0, 20.0));
         let well = Mat::<2>::new(1.0, 0.0, 0.0, 0.5);
-        assert_eq!(renormalise_guarded(&well, g, 0.15), Vector::<2>::new(1.0, 2.0));
+        assert_eq!(
+            renormalise_guarded(&well, g, 0.15),
+            Vector::<2>::new(1.0, 2.0)
+        );
     }
 }

@@ -75,17 +75,25 @@ mod tests {
         let (xs, vol, list) = lattice(lo, hi, dx, &k, (lo, hi));
         let w_dx = k.w(dx);
         let grad_c = |i: usize, skip: Option<usize>| {
-            list.fold_neighbours(&xs[i], &xs, k.support(), Vector::<2>::zeros(), |c, j, d, r| {
-                if Some(j) == skip {
-                    return c;
-                }
-                c + d * (vol[j] * k.f_ij(r) * anti_clustering_weight(k.w(r) / w_dx))
-            })
+            list.fold_neighbours(
+                &xs[i],
+                &xs,
+                k.support(),
+                Vector::<2>::zeros(),
+                |c, j, d, r| {
+                    if Some(j) == skip {
+                        return c;
+                    }
+                    c + d * (vol[j] * k.f_ij(r) * anti_clustering_weight(k.w(r) / w_dx))
+                },
+            )
         };
         let centre = Vector::<2>::new(0.525, 0.525);
         let i = xs.iter().position(|x| (x - centre).norm() < 1e-9).unwrap();
         assert!(grad_c(i, None).norm() < 1e-12);
-        let gap = xs.iter().position(|x| (x - centre - Vector::<2>::new(dx, 0.0)).norm() < 1e-9);
+        let gap = xs
+            .iter()
+            .position(|x| (x - centre - Vector::<2>::new(dx, 0.0)).norm() < 1e-9);
         let g = grad_c(i, gap);
         assert!(g[0] < 0.0 && g[1].abs() < 1e-12, "{g:?}");
     }

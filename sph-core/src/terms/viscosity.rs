@@ -24,16 +24,18 @@ pub fn morris_coefficient(m_j: f64, nu: f64, inv_rho_i: f64, inv_rho_j: f64) -> 
     m_j * nu * (inv_rho_i + inv_rho_j)
 }
 
-/// The scalar that multiplies `v_ij` in the Morris sum: `coef F_ij r^2 / (r^2 + eta^2)`.
+/// The pair factor of the SPH Laplacian of Morris et al. (1997), `coef F_ij r^2 / (r^2 + eta^2)`:
+/// the scalar that multiplies `v_ij` in the viscous sum, and (with `coef = -2 V_j`) the
+/// pressure Poisson operator of the incompressible methods.
 #[inline(always)]
-pub fn morris_factor(coef: f64, f_ij: f64, r2: f64, eta2: f64) -> f64 {
+pub fn laplacian_factor(coef: f64, f_ij: f64, r2: f64, eta2: f64) -> f64 {
     coef * f_ij * r2 / (r2 + eta2)
 }
 
-/// [`morris_factor`] with the regularised inverse `1 / (r^2 + eta^2)` given, for a fused
+/// [`laplacian_factor`] with the regularised inverse `1 / (r^2 + eta^2)` given, for a fused
 /// sweep that shares it with another term.
 #[inline(always)]
-pub fn morris_factor_inv(coef: f64, f_ij: f64, r2: f64, inv_r2_eta2: f64) -> f64 {
+pub fn laplacian_factor_inv(coef: f64, f_ij: f64, r2: f64, inv_r2_eta2: f64) -> f64 {
     coef * f_ij * r2 * inv_r2_eta2
 }
 
@@ -45,7 +47,10 @@ mod tests {
     use crate::terms::testing::lattice;
 
     /// `sum_j 2 V_j F r^2/(r^2+eta^2) (f_i - f_j)` at the lattice centre, for a field `f`.
-    fn laplacian_at_centre<K: crate::kernel::KernelShape>(n: usize, f: impl Fn(&Vector<2>) -> f64) -> f64 {
+    fn laplacian_at_centre<K: crate::kernel::KernelShape>(
+        n: usize,
+        f: impl Fn(&Vector<2>) -> f64,
+    ) -> f64 {
         let dx = 1.0 / n as f64;
         let k = Kernel::<K, 2>::new(1.5 * dx);
         let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0));
@@ -55,7 +60,7 @@ mod tests {
         let e2 = eta2(k.h);
         let fi = f(&xs[i]);
         list.fold_neighbours(&xs[i], &xs, k.support(), 0.0, |acc, j, _d, r| {
-            acc + morris_factor(2.0 * vol[j], k.f_ij(r), r * r, e2) * (fi - f(&xs[j]))
+            acc + laplacian_factor(2.0 * vol[j], k.f_ij(r), r * r, e2) * (fi - f(&xs[j]))
         })
     }
 
@@ -77,8 +82,8 @@ mod tests {
         assert!((lw - 8.0).abs() < 5e-3 * 8.0, "wendland: {lw}");
         // The two forms of the factor agree, and the coefficient is m nu (1/rho_i + 1/rho_j).
         let (r2, e2) = (0.3f64, 1e-4);
-        let a = morris_factor(2.0, -1.5, r2, e2);
-        let b = morris_factor_inv(2.0, -1.5, r2, 1.0 / (r2 + e2));
+        let a = laplacian_factor(2.0, -1.5, r2, e2);
+        let b = laplacian_factor_inv(2.0, -1.5, r2, 1.0 / (r2 + e2));
         assert!((a - b).abs() < 1e-15 * a.abs());
         assert_eq!(morris_coefficient(2.0, 0.5, 0.25, 0.75), 1.0);
     }

@@ -20,9 +20,13 @@ pub fn estimate_wall_normals<K: KernelShape, const D: usize>(
     out.resize(wall_x.len(), Vector::zeros());
     par_gather(out, |j, out| {
         // d = x_w - x_f: the normal is minus the weighted mean of d.
-        let c = fluid_list.fold_neighbours(&wall_x[j], fluid_x, support, Vector::zeros(), |a, _, d, r| {
-            a - d * kernel.w(r)
-        });
+        let c = fluid_list.fold_neighbours(
+            &wall_x[j],
+            fluid_x,
+            support,
+            Vector::zeros(),
+            |a, _, d, r| a - d * kernel.w(r),
+        );
         let cn = c.norm();
         *out = if cn > 0.0 { c / cn } else { c };
     });
@@ -39,7 +43,13 @@ mod tests {
         let dx = 0.05;
         let k = Kernel::<WendlandC2, 2>::new(1.5 * dx);
         let domain = (Vector::<2>::new(0.0, -0.5), Vector::<2>::new(1.0, 1.0));
-        let (xs, _vol, list) = lattice(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), dx, &k, domain);
+        let (xs, _vol, list) = lattice(
+            Vector::<2>::zeros(),
+            Vector::<2>::new(1.0, 1.0),
+            dx,
+            &k,
+            domain,
+        );
         let walls: Vec<Vector<2>> = (0..20)
             .map(|i| Vector::<2>::new((i as f64 + 0.5) * dx, -0.5 * dx))
             .collect();
@@ -47,7 +57,10 @@ mod tests {
         estimate_wall_normals(&k, &walls, &xs, &list, &mut n);
         for (w, ni) in walls.iter().zip(&n) {
             if w[0] > 0.2 && w[0] < 0.8 {
-                assert!((ni - Vector::<2>::new(0.0, 1.0)).norm() < 1e-9, "{w:?}: {ni:?}");
+                assert!(
+                    (ni - Vector::<2>::new(0.0, 1.0)).norm() < 1e-9,
+                    "{w:?}: {ni:?}"
+                );
             }
         }
         // A wall particle with no fluid in reach gets no normal.

@@ -1,0 +1,415 @@
+//! The rates pass: one sweep over the fluid and one over the wall neighbours of each
+//! particle, fusing the continuity equation with its delta term ([`crate::continuity`]), the
+//! momentum equation ([`crate::momentum`], the laminar term of `sph_core::terms::viscosity`),
+//! divergence cleaning ([`crate::cleaning`]) and the concentration gradient of particle
+//! shifting (`sph_core::terms::shifting`); then each particle's rates from its sums
+//! ([`RatesPass::finish`]). The sums that a configuration does not need are not accumulated
+//! (`SHIFT`, `DIVC`), so that the others stay in registers.
+
+use crate::cleaning::{cleaning_damping, cleaning_force, cleaning_rate};
+use crate::continuity::{delta_term, divergence_term};
+use crate::geometry::Geometry;
+use crate::method::{Wcsph, PSI};
+use crate::momentum::{monaghan_term, pressure_coefficient, MONAGHAN_ETA2_OVER_H2};
+use crate::pair_state::PairState;
+use sph_core::boundary::{WallSlip, WallState};
+use sph_core::eos::EquationOfState;
+use sph_core::frame::Frame;
+use sph_core::neighbours::par_gather;
+use sph_core::terms::free_surface::{LAMBDA_NEAR, LAMBDA_SURFACE};
+use sph_core::terms::gradient::{vector_term, Mat};
+use sph_core::terms::shifting::{anti_clustering_weight, cap_length, free_surface_rule};
+use sph_core::terms::viscosity::{
+    eta2, laplacian_factor, laplacian_factor_inv, morris_coefficient,
+};
+use sph_core::{Kernel, KernelShape, ParticleSet, Vector};
+
+/// Below this smallest moment eigenvalue a particle is spray (a few neighbours on one side)
+/// and is not shifted.
+const LAMBDA_SPRAY: f64 = 0.2;
+
+/// Per-particle rates.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Rates<const D: usize> {
+    pub a: Vector<D>,
+    pub drho: f64,
+    pub dpsi: f64,
+    /// Shifting velocity: the particle moves with `v + shift`.
+    pub shift: Vector<D>,
+}
+
+impl<const D: usize> Default for Rates<D> {
+    fn default() -> Self {
+        Self {
+            a: Vector::zeros(),
+            drho: 0.0,
+            dpsi: 0.0,
+            shift: Vector::zeros(),
+        }
+    }
+}
+
+/// The sums of one particle over its fluid neighbours.
+#[derive(Clone, Copy)]
+struct FluidSums<const D: usize> {
+    /// Acceleration.
+    a: Vector<D>,
+    /// Raw velocity gradient `sum V (v_j - v_i) grad W^T` (`DIVC`).
+    grad_v: Mat<D>,
+    /// `div v` in the plain form (without `DIVC`).
+    div: f64,
+    /// The delta-SPH sum.
+    delta: f64,
+    /// The psi rate (cleaning).
+    dpsi: f64,
+    /// The weighted concentration gradient (`SHIFT`).
+    conc: Vector<D>,
+}
+
+/// The sums of one particle over its wall neighbours.
+#[derive(Clone, Copy)]
+struct WallSums<const D: usize> {
+    a: Vector<D>,
+    grad_v: Mat<D>,
+    div: f64,
+    conc: Vector<D>,
+}
+
+/// Everything the rates sweep reads, and its coefficients.
+struct RatesPass<'a, K: KernelShape, const D: usize> {
+    kernel: &'a Kernel<K, D>,
+    fluid: &'a ParticleSet<D>,
+    walls: &'a ParticleSet<D>,
+    wall_state: &'a [WallState<D>],
+    geometry: &'a [Geometry<D>],
+    pair: &'a [PairState<D>],
+    eos: EquationOfState,
+    psi: Option<&'a [f64]>,
+    h: f64,
+    /// Regularisation of 1/r^2 in the pair terms (`sph_core::terms::viscosity::eta2`).
+    eta2: f64,
+    /// Monaghan's artificial viscosity keeps its customary 0.01 h^2.
+    eta2_av: f64,
+    delta_coef: f64,
+    delta: bool,
+    alpha: f64,
+    nu: f64,
+    viscous: bool,
+    free_slip: bool,
+    c0: f64,
+    accel: Option<Vector<D>>,
+    sigma: f64,
+    free_surface: bool,
+    correct: bool,
+    inv_w_dx: f64,
+    shift_scale: f64,
+    max_shift_speed: f64,
+}
+
+/// What a particle carries into its pair terms.
+#[derive(Clone, Copy)]
+struct Own<const D: usize> {
+    v: Vector<D>,
+    rho: f64,
+    po: f64,
+    inv_rho: f64,
+    grad_rho: Vector<D>,
+    c: f64,
+    psi_over_rho2: f64,
+}
+
+impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
+    /// Shifting (Sun et al. 2017): the anti-pairing weight of a pair at kernel value `w`.
+    #[inline(always)]
+    fn shift_weight(&self, w: f64) -> f64 {
+        anti_clustering_weight(w * self.inv_w_dx)
+    }
+
+    #[inline(always)]
+    fn kernel_terms<const SHIFT: bool>(&self, r: f64) -> (f64, f64) {
+        if SHIFT {
+            self.kernel.w_and_f_ij(r)
+        } else {
+            (0.0, self.kernel.f_ij(r))
+        }
+    }
+
+    /// One fluid neighbour's contribution.
+    #[inline(always)]
+    fn fluid_pair<const SHIFT: bool, const DIVC: bool>(
+        &self,
+        me: &Own<D>,
+        s: FluidSums<D>,
+        j: usize,
+        d: Vector<D>,
+        r: f64,
+    ) -> FluidSums<D> {
+        let (wr, fr) = self.kernel_terms::<SHIFT>(r);
+        let grad = d * fr;
+        let q = &self.pair[j];
+        let vol_j = q.vol;
+        let m_j = vol_j * q.rho;
+        let vij = me.v - q.v;
+        let r2 = r * r;
+        let inv_r2 = 1.0 / (r2 + self.eta2);
+        let mut coef = pressure_coefficient(m_j, me.po, q.po);
+        if self.alpha > 0.0 {
+            let vr = vij.dot(&d);
+            if vr < 0.0 {
+                let c_bar = 0.5 * (me.c + self.eos.sound_speed(q.rho));
+                coef += monaghan_term(m_j, self.alpha, c_bar, self.h, vr, r2, self.eta2_av) * 2.0
+                    / (me.rho + q.rho);
+            }
+        }
+        let mut a = s.a + grad * coef;
+        if self.viscous {
+            let visc = morris_coefficient(m_j, self.nu, me.inv_rho, q.inv_rho);
+            a += vij * laplacian_factor_inv(visc, fr, r2, inv_r2);
+        }
+        let delta = if self.delta {
+            s.delta
+                + delta_term(
+                    &d,
+                    me.rho,
+                    q.rho,
+                    inv_r2,
+                    &me.grad_rho,
+                    &q.grad_rho,
+                    vol_j,
+                    &grad,
+                )
+        } else {
+            s.delta
+        };
+        let dpsi = if let Some(psi) = self.psi {
+            a += cleaning_force(&grad, m_j, me.psi_over_rho2, psi[j], q.inv_rho);
+            s.dpsi + cleaning_rate(self.c0 * self.c0, m_j, &vij, &grad)
+        } else {
+            s.dpsi
+        };
+        let conc = if SHIFT {
+            s.conc + grad * (vol_j * self.shift_weight(wr))
+        } else {
+            s.conc
+        };
+        let (grad_v, div) = if DIVC {
+            (s.grad_v - vector_term(&grad, vol_j, &vij), s.div)
+        } else {
+            (s.grad_v, s.div + divergence_term(vol_j, &vij, &grad))
+        };
+        FluidSums {
+            a,
+            grad_v,
+            div,
+            delta,
+            dpsi,
+            conc,
+        }
+    }
+
+    /// One wall neighbour's contribution (Adami et al. 2012: the wall particle carries the
+    /// extrapolated pressure and density, and the no-slip ghost velocity for viscosity).
+    #[inline(always)]
+    fn wall_pair<const SHIFT: bool, const DIVC: bool>(
+        &self,
+        me: &Own<D>,
+        s: WallSums<D>,
+        j: usize,
+        d: Vector<D>,
+        r: f64,
+    ) -> WallSums<D> {
+        let (wr, fr) = self.kernel_terms::<SHIFT>(r);
+        let grad = d * fr;
+        let st = &self.wall_state[j];
+        let rho_w = st.rho;
+        let vol_w = self.walls.vol[j];
+        let m_w = rho_w * vol_w;
+        let r2 = r * r;
+        let mut coef = pressure_coefficient(m_w, me.po, st.p / (rho_w * rho_w));
+        let v_rel = me.v - st.v_visc;
+        let vr = v_rel.dot(&d);
+        if self.alpha > 0.0 && vr < 0.0 {
+            // The same mean density as the fluid pairs', written as the wall loop always had
+            // it (a different rounding; kept so that results stay bit for bit).
+            coef += monaghan_term(m_w, self.alpha, self.c0, self.h, vr, r2, self.eta2_av)
+                / (0.5 * (me.rho + rho_w));
+        }
+        let mut a = s.a + grad * coef;
+        if self.viscous && !self.free_slip {
+            let visc = morris_coefficient(m_w, self.nu, me.inv_rho, 1.0 / rho_w);
+            a += v_rel * laplacian_factor(visc, fr, r2, self.eta2);
+        }
+        let conc = if SHIFT {
+            s.conc + grad * (vol_w * self.shift_weight(wr))
+        } else {
+            s.conc
+        };
+        let dv = me.v - self.walls.v[j];
+        let (grad_v, div) = if DIVC {
+            (s.grad_v - vector_term(&grad, vol_w, &dv), s.div)
+        } else {
+            // The fluid pairs' divergence term with the volume applied first (a different
+            // rounding; kept so that results stay bit for bit).
+            (s.grad_v, s.div - (dv * vol_w).dot(&grad))
+        };
+        WallSums {
+            a,
+            grad_v,
+            div,
+            conc,
+        }
+    }
+
+    /// The rates of particle `i` from its sums: the body force, the density rate, the
+    /// shifting velocity with its free-surface rule, the psi rate.
+    #[inline(always)]
+    fn finish<const SHIFT: bool, const DIVC: bool>(
+        &self,
+        i: usize,
+        me: &Own<D>,
+        fluid: FluidSums<D>,
+        walls: Option<WallSums<D>>,
+    ) -> Rates<D> {
+        let (mut a, mut grad_v, mut div, mut conc) = (fluid.a, fluid.grad_v, fluid.div, fluid.conc);
+        if let Some(w) = walls {
+            a += w.a;
+            grad_v += w.grad_v;
+            div += w.div;
+            conc += w.conc;
+        }
+        if let Some(g) = self.accel {
+            a += g;
+        }
+        let gi = &self.geometry[i];
+        // -div v: plain trace of the raw gradient, or with the renormalisation L (exact
+        // for linear fields, also where the support is cut by a free surface).
+        let neg_div = if DIVC {
+            -gi.l_all.component_mul(&grad_v).sum()
+        } else {
+            -div
+        };
+        let mut drho = me.rho * neg_div + self.delta_coef * fluid.delta;
+        let mut shift = Vector::<D>::zeros();
+        if SHIFT && gi.lambda > LAMBDA_SPRAY {
+            shift = -conc * self.shift_scale;
+            if self.free_surface && gi.lambda < LAMBDA_NEAR {
+                shift = free_surface_rule(shift, &gi.normal, gi.lambda < LAMBDA_SURFACE);
+            }
+            shift = cap_length(shift, self.max_shift_speed);
+            if self.correct {
+                // The particle moves with v + u_s: its values change at the convective
+                // rate of the shift.
+                a += gi.grad_v * shift;
+                drho += shift.dot(&me.grad_rho);
+            }
+        }
+        let psi_raw = self.psi.map_or(0.0, |s| s[i]);
+        Rates {
+            a,
+            drho,
+            dpsi: fluid.dpsi + cleaning_damping(self.sigma, self.c0, psi_raw, self.h),
+            shift,
+        }
+    }
+
+    fn run<const SHIFT: bool, const DIVC: bool>(
+        &self,
+        fluid_list: &sph_core::CellList<D>,
+        wall_list: Option<&sph_core::CellList<D>>,
+        out: &mut [Rates<D>],
+    ) {
+        let support = self.kernel.support();
+        let (f, w) = (self.fluid, self.walls);
+        par_gather(out, |i, out| {
+            let xi = f.x[i];
+            let p = &self.pair[i];
+            let me = Own {
+                v: p.v,
+                rho: p.rho,
+                po: p.po,
+                inv_rho: p.inv_rho,
+                grad_rho: p.grad_rho,
+                c: self.eos.sound_speed(p.rho),
+                psi_over_rho2: self.psi.map_or(0.0, |s| s[i] * p.inv_rho * p.inv_rho),
+            };
+            let zero = FluidSums {
+                a: Vector::zeros(),
+                grad_v: Mat::zeros(),
+                div: 0.0,
+                delta: 0.0,
+                dpsi: 0.0,
+                conc: Vector::zeros(),
+            };
+            let fluid = fluid_list.fold_neighbours(&xi, &f.x, support, zero, |s, j, d, r| {
+                self.fluid_pair::<SHIFT, DIVC>(&me, s, j, d, r)
+            });
+            let walls = wall_list.map(|wl| {
+                let zero = WallSums {
+                    a: Vector::zeros(),
+                    grad_v: Mat::zeros(),
+                    div: 0.0,
+                    conc: Vector::zeros(),
+                };
+                wl.fold_neighbours(&xi, &w.x, support, zero, |s, j, d, r| {
+                    self.wall_pair::<SHIFT, DIVC>(&me, s, j, d, r)
+                })
+            });
+            *out = self.finish::<SHIFT, DIVC>(i, &me, fluid, walls);
+        });
+    }
+}
+
+impl<K: KernelShape, const D: usize> Wcsph<K, D> {
+    /// Continuity with the delta term, pressure gradient, artificial and laminar viscosity,
+    /// body forces, wall interactions and divergence cleaning.
+    pub(crate) fn rates_pass(&mut self, frame: &Frame<K, D>) {
+        if self.opts.tvf {
+            return self.rates_tvf(frame);
+        }
+        let k = &frame.kernel;
+        let h = k.h;
+        let u_ref = frame.u_ref;
+        let pass = RatesPass {
+            kernel: k,
+            fluid: &frame.fluid,
+            walls: &frame.walls,
+            wall_state: &self.wall_state,
+            geometry: &self.geometry,
+            pair: &self.pair,
+            eos: frame.eos,
+            psi: if self.opts.cleaning {
+                frame.fluid.scalar(PSI)
+            } else {
+                None
+            },
+            h,
+            eta2: eta2(h),
+            eta2_av: MONAGHAN_ETA2_OVER_H2 * h * h,
+            delta_coef: self.opts.delta * h * frame.c0,
+            delta: self.opts.delta > 0.0,
+            alpha: self.opts.alpha,
+            nu: frame.nu,
+            viscous: frame.nu > 0.0,
+            free_slip: frame.slip == WallSlip::FreeSlip,
+            c0: frame.c0,
+            accel: frame.accel,
+            sigma: self.opts.cleaning_sigma,
+            free_surface: frame.free_surface,
+            correct: self.opts.shifting && self.opts.shift_correct,
+            // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, never faster than the
+            // reference speed.
+            inv_w_dx: 1.0 / k.w(h / self.opts.hdx),
+            shift_scale: self.opts.shift_coeff * h * u_ref,
+            max_shift_speed: u_ref.max(1e-12),
+        };
+        let fl = &frame.fluid_list;
+        let wl = frame.has_walls.then_some(&frame.wall_list);
+        let out = &mut self.rates;
+        match (self.opts.shifting, self.opts.div_correction) {
+            (false, false) => pass.run::<false, false>(fl, wl, out),
+            (true, false) => pass.run::<true, false>(fl, wl, out),
+            (false, true) => pass.run::<false, true>(fl, wl, out),
+            (true, true) => pass.run::<true, true>(fl, wl, out),
+        }
+    }
+}

@@ -1,0 +1,301 @@
+//! Tests of the WCSPH method: rates against the exact Taylor-Green acceleration, restart,
+//! blow-up reports, pass selection, options, a 3D column, the transport velocity.
+
+use crate::integrate::Stepping;
+use crate::method::{Wcsph, WcsphSolver};
+use crate::options::WcsphOptions;
+use sph_core::eos::EquationOfState;
+use sph_core::io::Checkpoint;
+use sph_core::kernel::{QuinticSpline, WendlandC2};
+use sph_core::time::Integrable;
+use sph_core::Physics;
+use sph_core::{KernelShape, OptionMap, ParticleSet, Scene, Solver, SolverError, Vector};
+use std::f64::consts::PI;
+
+/// The Taylor-Green field on a periodic lattice with viscosity `nu` (sph-core's sample).
+fn taylor_green(n: usize, nu: f64) -> Scene<2> {
+    sph_core::samples::taylor_green(n, 1.0 / nu)
+}
+
+use sph_core::samples::taylor_green_velocity as tg_velocity;
+
+/// Lagrangian acceleration of the Taylor-Green field at t = 0: b u + (u . grad) u.
+fn tg_acceleration(x: &Vector<2>, nu: f64) -> Vector<2> {
+    let b = -8.0 * PI * PI * nu;
+    let (a1, a2) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
+    let u = tg_velocity(x);
+    // (u.grad)u = -grad p / rho with p = -(cos 2a1 + cos 2a2) / 4.
+    let conv = Vector::<2>::new(-PI * (2.0 * a1).sin(), -PI * (2.0 * a2).sin());
+    u * b + conv
+}
+
+fn rates_error<K: KernelShape>(n: usize, opts: &[&str]) -> (f64, f64) {
+    let nu = 0.01;
+    let scene = taylor_green(n, nu);
+    let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
+    let mut s: WcsphSolver<K, 2> = Wcsph::build(&scene, o).unwrap();
+    Stepping {
+        frame: &mut s.frame,
+        m: &mut s.method,
+    }
+    .eval_rates(0.0)
+    .unwrap();
+    let (f, rates) = (&s.frame.fluid, &s.method.rates);
+    let (mut ea, mut na, mut ed) = (0.0f64, 0.0f64, 0.0f64);
+    for (x, r) in f.x.iter().zip(rates) {
+        let ex = tg_acceleration(x, nu);
+        ea = ea.max((r.a - ex).norm());
+        na = na.max(ex.norm());
+        ed = ed.max(r.drho.abs());
+    }
+    (ea / na, ed)
+}
+
+#[test]
+fn taylor_green_rates_match_the_exact_acceleration() {
+    // Exact to the kernel's truncation error: the pressure gradient and viscous term of
+    // the initial field against b u + (u . grad) u, and a zero density rate (div u = 0).
+    // Measured: 2.29e-2 at N = 40 and 6.5e-3 at N = 80 (second order); the bound on e1 is
+    // the measured value with a margin, the ratio between the two is the real check.
+    let (e1, d1) =
+        rates_error::<QuinticSpline>(40, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+    let (e2, d2) =
+        rates_error::<QuinticSpline>(80, &["kernel=quintic-spline", "hdx=1.0", "delta=0"]);
+    println!("accel rel err {e1:.3e} -> {e2:.3e}, drho {d1:.3e} -> {d2:.3e}");
+    assert!(
+        e1 < 0.03 && e2 < e1 * 0.6,
+        "acceleration error {e1} -> {e2}"
+    );
+    // On the symmetric lattice the discrete divergence of the field cancels pair by pair.
+    assert!(d1 < 1e-12 && d2 < 1e-12, "density rate {d1} -> {d2}");
+    let (e3, _) = rates_error::<WendlandC2>(40, &["delta=0.1"]);
+    assert!(e3 < 0.05, "wendland acceleration error {e3}");
+}
+
+fn solver(scene: &Scene<2>, opts: &[&str]) -> Box<dyn Solver<2> + Send> {
+    let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    crate::new_solver(scene, &mut om).unwrap()
+}
+
+#[test]
+fn checkpoint_restart_is_bit_for_bit() {
+    let scene = taylor_green(16, 0.01);
+    for opts in [
+        vec!["shifting=on", "cleaning=on"],
+        vec![
+            "integrator=predictor-corrector",
+            "shifting=on",
+            "shift_correct=on",
+        ],
+        vec!["integrator=rk2"],
+    ] {
+        let mut a = solver(&scene, &opts);
+        for _ in 0..15 {
+            a.step().unwrap();
+        }
+        let cp = a.checkpoint();
+        let dir = std::env::temp_dir().join(format!("wcsph-ckpt-{}", std::process::id()));
+        let path = dir.join("state.ckpt");
+        cp.write(&path).unwrap();
+        for _ in 0..15 {
+            a.step().unwrap();
+        }
+        let mut b = solver(&scene, &opts);
+        b.restore(&Checkpoint::read(&path).unwrap()).unwrap();
+        for _ in 0..15 {
+            b.step().unwrap();
+        }
+        let _ = std::fs::remove_dir_all(dir);
+        assert_eq!(a.time().to_bits(), b.time().to_bits(), "{opts:?}");
+        assert_eq!(
+            a.fields().fluid,
+            b.fields().fluid,
+            "{opts:?}: states differ"
+        );
+    }
+}
+
+#[test]
+fn a_nan_is_a_blow_up_error_naming_the_particle() {
+    let scene = taylor_green(12, 0.01);
+    let mut s = solver(&scene, &[]);
+    s.step().unwrap();
+    let mut cp = s.checkpoint();
+    let id = cp.fluid.id[7];
+    cp.fluid.v[7][1] = f64::NAN;
+    s.restore(&cp).unwrap();
+    let err = s.step().unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, SolverError::BlowUp(_)), "{msg}");
+    assert!(msg.contains("non-finite"), "{msg}");
+    assert!(
+        msg.contains(&format!("id {id}")) || msg.contains("particle"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn periodic_scene_runs_no_wall_pass_and_stays_in_the_period() {
+    let scene = taylor_green(16, 0.01);
+    let mut s = solver(&scene, &["shifting=on"]);
+    for _ in 0..40 {
+        s.step().unwrap();
+    }
+    let t = s.timings();
+    assert!(!t.ran("walls"), "a scene without walls ran the wall pass");
+    assert!(t.ran("rates") && t.ran("neighbours"));
+    // Without gravity or free surface the diffusive term needs no gradient pass.
+    assert!(
+        !t.ran("geometry"),
+        "periodic shifting flow ran the geometry pass"
+    );
+    let mut antuono = solver(&scene, &["delta_form=antuono"]);
+    antuono.step().unwrap();
+    assert!(
+        antuono.timings().ran("geometry"),
+        "Antuono's term needs the gradient pass"
+    );
+    for x in &s.fields().fluid.x {
+        assert!(
+            x.iter().all(|&c| (0.0..1.0).contains(&c)),
+            "{x:?} outside the period"
+        );
+    }
+    // Probes answer before the first step and at the lattice they reproduce the field.
+    // (Shepard smoothing of the peak: error O((k h)^2), 2% here.)
+    let fresh = solver(&taylor_green(40, 0.01), &[]);
+    let pr = fresh.probe(&Vector::<2>::new(0.25, 0.5)).unwrap();
+    let ex = tg_velocity(&Vector::<2>::new(0.25, 0.5));
+    assert!((pr.v - ex).norm() < 0.03, "probe {:?} vs {ex:?}", pr.v);
+}
+
+#[test]
+fn options_reject_unknown_keys_and_bad_values() {
+    let scene = taylor_green(8, 0.01);
+    for bad in [
+        "kernal=cubic-spline",
+        "hdx=0.1",
+        "cfl=2",
+        "kernel=gauss",
+        "alpha=-1",
+    ] {
+        let mut om = OptionMap::parse(&[bad.to_string()]).unwrap();
+        let e = crate::new_solver(&scene, &mut om).err().expect(bad);
+        assert!(matches!(e, SolverError::Option(_)), "{bad}: {e}");
+    }
+}
+
+/// A 3D water column at hydrostatic rest in a box open at the top.
+fn column_3d(n: usize) -> Scene<3> {
+    use sph_core::geometry::{lattice_box, wall_layers_box};
+    let (rho0, g, depth) = (1000.0, 9.81, 0.5);
+    let dx = depth / n as f64;
+    let c0 = 10.0 * (g * depth).sqrt();
+    let eos = EquationOfState::tait(rho0, c0, 0.0);
+    let lo = Vector::<3>::zeros();
+    let hi = Vector::<3>::new(0.5, 0.5, depth);
+    let mut fluid = ParticleSet::new();
+    for x in lattice_box(lo, hi, dx) {
+        let p = rho0 * g * (depth - x[2]);
+        fluid.push(
+            x,
+            Vector::zeros(),
+            eos.density(p),
+            p,
+            eos.density(p) * dx.powi(3),
+        );
+    }
+    let layers = 4;
+    let mut walls = ParticleSet::new();
+    for x in wall_layers_box(
+        lo,
+        hi,
+        dx,
+        layers,
+        [[true, true], [true, true], [true, false]],
+    ) {
+        walls.push(x, Vector::zeros(), rho0, 0.0, rho0 * dx.powi(3));
+    }
+    let ext = layers as f64 * dx;
+    Scene {
+        name: "column-3d".into(),
+        domain_min: Vector::<3>::from_element(-ext),
+        domain_max: Vector::<3>::new(0.5 + ext, 0.5 + ext, 2.0 * depth),
+        dx,
+        rho0,
+        c0,
+        background_pressure: 0.0,
+        u_ref: (g * depth).sqrt(),
+        physics: Physics {
+            gravity: Some(Vector::<3>::new(0.0, 0.0, -g)),
+            walls: true,
+            free_surface: true,
+            ..Default::default()
+        },
+        fluid,
+        walls,
+        t_end: 1.0,
+    }
+}
+
+#[test]
+fn three_dimensional_column_stays_at_rest() {
+    let scene = column_3d(8);
+    let mut om = OptionMap::default();
+    let mut s = crate::new_solver(&scene, &mut om).unwrap();
+    for _ in 0..150 {
+        s.step().unwrap();
+    }
+    let vmax = s
+        .fields()
+        .fluid
+        .v
+        .iter()
+        .map(|v| v.norm())
+        .fold(0.0, f64::max);
+    let u_ref = (9.81f64 * 0.5).sqrt();
+    println!(
+        "3D column after {} steps (t = {:.4}): max |v| / sqrt(gH) = {:.2e}",
+        s.steps(),
+        s.time(),
+        vmax / u_ref
+    );
+    assert!(vmax < 0.02 * u_ref, "3D column moves: {vmax}");
+    assert!(s.timings().ran("walls") && s.timings().ran("geometry"));
+    // The pressure probe in the middle of the column reads the hydrostatic value.
+    let pr = s.probe(&Vector::<3>::new(0.25, 0.25, 0.25)).unwrap();
+    let exact = 1000.0 * 9.81 * 0.25;
+    assert!(
+        (pr.p - exact).abs() < 0.05 * exact,
+        "probe p {} vs {exact}",
+        pr.p
+    );
+}
+
+#[test]
+fn transport_velocity_formulation_runs_and_decays() {
+    let scene = taylor_green(20, 0.01);
+    let mut s = solver(&scene, &["tvf=on", "hdx=1.7"]);
+    let ke = |s: &dyn Solver<2>| {
+        let f = s.fields().fluid;
+        (0..f.len())
+            .map(|i| 0.5 * f.m[i] * f.v[i].norm_squared())
+            .sum::<f64>()
+    };
+    let e0 = ke(s.as_ref());
+    while s.time() < 0.1 {
+        s.step().unwrap();
+    }
+    // Kinetic energy decays as exp(2 b t), b = -8 pi^2 nu.
+    let ratio = ke(s.as_ref()) / e0;
+    let exact = (2.0 * -8.0 * PI * PI * 0.01 * s.time()).exp();
+    assert!(
+        (ratio - exact).abs() < 0.05 * exact,
+        "energy ratio {ratio} vs {exact}"
+    );
+    assert!(s.timings().ran("density") && !s.timings().ran("geometry"));
+    // The transport velocity is not for free surfaces, and replaces shifting.
+    let mut om = OptionMap::parse(&["tvf=on".into(), "shifting=on".into()]).unwrap();
+    assert!(crate::new_solver(&scene, &mut om).is_err());
+}
