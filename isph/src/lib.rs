@@ -17,18 +17,32 @@
 //!   Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952), the default: one
 //!   matrix product an iteration against BiCGSTAB's two.
 //!
+//! Layout: [`method`] (the state on the sph-core frame, construction, step), [`projection`]
+//! (one projection step, the pressure gradient), [`predict`], [`sources`] (PPE sources and
+//! roles), [`ppe`] (the matrix), [`linear`] (the solvers), [`walls`], [`shifting`]. The terms
+//! shared with other methods (Morris Laplacian, shifting, gradients, free-surface detection,
+//! wall normals) are in `sph_core::terms`.
+//!
 //! Build a solver with [`new_solver`]; options are listed in [`options::IsphOptions`].
 
 // `!(x > 0.0)` is deliberate: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod linear;
+pub mod method;
 pub mod options;
 pub mod ppe;
-pub mod solver;
+pub mod predict;
+pub mod projection;
+pub mod shifting;
+pub mod sources;
+pub mod walls;
 
+#[cfg(test)]
+mod tests;
+
+pub use method::{Isph, IsphSolver};
 pub use options::IsphOptions;
-pub use solver::Isph;
 use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
 
 /// Builds an ISPH solver for a scene from `--opt` options (the kernel shape is chosen at run
@@ -39,7 +53,7 @@ pub fn new_solver<const D: usize>(
 ) -> Result<Box<dyn Solver<D> + Send>, SolverError> {
     let opts = IsphOptions::from_map(options, scene)?;
     with_kernel!(opts.kernel, K => {
-        let s: Box<dyn Solver<D> + Send> = Box::new(Isph::<K, D>::with_options(scene, opts)?);
+        let s: Box<dyn Solver<D> + Send> = Box::new(Isph::<K, D>::build(scene, opts)?);
         Ok(s)
     })
 }

@@ -96,8 +96,8 @@ pub struct Ppe {
 /// The pair weight `K_ij = -2 (dW/dr / r) r^2 / (r^2 + eta^2)` (positive).
 #[inline(always)]
 fn pair_weight<K: KernelShape, const D: usize>(k: &Kernel<K, D>, r: f64, eta2: f64) -> f64 {
-    let r2 = r * r;
-    -2.0 * k.f_ij(r) * r2 / (r2 + eta2)
+    // The Laplacian of Morris et al. (1997), with the volume applied by the caller.
+    sph_core::terms::viscosity::laplacian_factor(-2.0, k.f_ij(r), r * r, eta2)
 }
 
 /// Assembles the system from triplet rows (in parallel over rows).
@@ -293,7 +293,7 @@ mod tests {
         let grad = vec![Vector::<2>::zeros(); l.wx.len()];
         assemble(&PpeInput {
             kernel: &l.kernel,
-            eta2: 1e-4 * h * h,
+            eta2: sph_core::terms::viscosity::eta2(h),
             fluid_x: &l.x,
             fluid_vol: &l.vol,
             fluid_list: &l.list,

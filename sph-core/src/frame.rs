@@ -203,7 +203,10 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
                 carry(order, &mut self.scratch);
             }
             self.fluid_list.mark_sorted();
-            self.skin.record(&self.fluid.x);
+            if self.skin.skin() > 0.0 {
+                // Without a skin every refresh rebuilds: no positions to remember.
+                self.skin.record(&self.fluid.x);
+            }
         }
         self.index_current = true;
         self.timings.add("neighbours", t0.elapsed().as_secs_f64());

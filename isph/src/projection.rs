@@ -1,0 +1,309 @@
+//! One projection step (Cummins & Rudman 1999; Lind, Xu, Stansby & Rogers 2012): predict,
+//! find the free surface, assemble and solve the pressure Poisson equation, correct the
+//! velocity with the pressure gradient `u = u* - dt grad p / rho0` (renormalised where the
+//! moment matrix is well conditioned, `sph_core::terms::gradient`), move the particles with
+//! the mean of the old and new velocities, shift them.
+
+use crate::linear::SolveReport;
+use crate::method::{Isph, Surface, MIN_MOMENT_EIGENVALUE};
+use crate::ppe::{assemble, Ppe, PpeInput, Role};
+use sph_core::boundary::WallSlip;
+use sph_core::frame::Frame;
+use sph_core::neighbours::par_gather;
+use sph_core::terms::free_surface::position_divergence;
+use sph_core::terms::gradient::{moment_term, renormalise_guarded, scalar_term, Mat};
+use sph_core::terms::wall_normals::estimate_wall_normals;
+use sph_core::{KernelShape, SolverError, Vector};
+
+impl<K: KernelShape, const D: usize> Isph<K, D> {
+    fn record(&mut self, frame: &mut Frame<K, D>, rep: &SolveReport, rows: usize) {
+        self.stats.solves += 1;
+        self.stats.iterations += rep.iterations as u64;
+        self.stats.last = *rep;
+        self.stats.rows = rows;
+        frame.timings.add("ppe_factorisation", rep.factorisation_s);
+        frame.timings.add("ppe_solve", rep.solve_s);
+        if rep.residual > self.stats.max_residual {
+            self.stats.max_residual = rep.residual;
+        }
+    }
+
+    /// One projection step of length `dt` (public for tests: no time bookkeeping).
+    pub fn project(
+        &mut self,
+        frame: &mut Frame<K, D>,
+        dt: f64,
+    ) -> Result<SolveReport, SolverError> {
+        self.dt = dt;
+        if !frame.index_current() {
+            // ISPH carries no per-particle arrays between steps: nothing to reorder with
+            // the fluid.
+            frame.refresh_neighbours(|_, _| {});
+        }
+        let n = frame.fluid.len();
+        self.u_star.resize(n, Vector::zeros());
+        self.surface.resize(n, Surface::default());
+        self.shift.resize(n, Vector::zeros());
+        self.role.resize(n, Role::Unknown);
+        self.source.resize(n, 0.0);
+        if frame.has_walls && frame.nu > 0.0 && frame.slip == WallSlip::NoSlip {
+            frame.timed("walls", |frame| self.walls_pass(frame));
+        }
+        frame.timed("predict", |frame| self.predict(frame, dt));
+        if frame.has_walls && self.opts.wall_flux {
+            let g = frame.accel.unwrap_or_else(Vector::zeros) * dt;
+            self.u_adv.clear();
+            self.u_adv.extend(self.u_star.iter().map(|u| u - g));
+            if !self.normals_given {
+                estimate_wall_normals(
+                    &frame.kernel,
+                    &frame.walls.x,
+                    &frame.fluid.x,
+                    &frame.fluid_list,
+                    &mut self.wall_normal,
+                );
+            }
+        }
+        if frame.free_surface {
+            frame.timed("free_surface", |frame| {
+                position_divergence(
+                    &frame.kernel,
+                    &frame.fluid.x,
+                    &frame.fluid.vol,
+                    &frame.fluid_list,
+                    frame.wall_positions(),
+                    &frame.walls.vol,
+                    &frame.wall_list,
+                    &mut self.surface,
+                )
+            });
+        }
+        frame.timed("ppe_sources", |frame| self.sources(frame, dt));
+        let ppe = frame.timed("ppe_assembly", |frame| self.assemble(frame));
+        let rep = self.solve(frame, &ppe)?;
+        self.record(frame, &rep, ppe.b.len());
+        let mut v_old = std::mem::take(&mut self.v_old);
+        v_old.clear();
+        v_old.extend_from_slice(&frame.fluid.v);
+        frame.timed("correct", |frame| self.correct(frame, dt));
+        if self.opts.shifting {
+            frame.timed("shifting", |frame| self.shifting_pass(frame, dt));
+        }
+        frame.timed("integrate", |frame| {
+            let shifting = self.opts.shifting;
+            let f = &mut frame.fluid;
+            for (i, (x, (v0, v1))) in f.x.iter_mut().zip(v_old.iter().zip(&f.v)).enumerate() {
+                *x += (v0 + v1) * (0.5 * dt);
+                if shifting {
+                    *x += self.shift[i];
+                }
+            }
+            let spec = frame.fluid_list.spec().clone();
+            for x in &mut frame.fluid.x {
+                spec.wrap(x);
+            }
+        });
+        frame.invalidate_index();
+        self.v_old = v_old;
+        Ok(rep)
+    }
+
+    /// The pressure Poisson system of this step (`crate::ppe::assemble`).
+    pub(crate) fn assemble(&self, frame: &Frame<K, D>) -> Ppe {
+        let empty: [Vector<D>; 0] = [];
+        let wall_dry = &self.dry;
+        let wall_flux = (frame.has_walls && self.opts.wall_flux).then(|| crate::ppe::WallFlux {
+            rho_over_dt: frame.rho0 / self.dt,
+            fluid_v: &self.u_adv,
+            wall_v: &frame.walls.v,
+            wall_normal: &self.wall_normal,
+            one_sided: frame.free_surface,
+        });
+        let wall_gradient = &self.wall_gradient;
+        assemble(&PpeInput {
+            kernel: &frame.kernel,
+            eta2: self.eta2,
+            fluid_x: &frame.fluid.x,
+            fluid_vol: &frame.fluid.vol,
+            fluid_list: &frame.fluid_list,
+            role: &self.role,
+            source: &self.source,
+            wall_x: if frame.has_walls {
+                &frame.walls.x
+            } else {
+                &empty
+            },
+            wall_vol: &frame.walls.vol,
+            wall_list: &frame.wall_list,
+            wall_gradient,
+            wall_dry,
+            wall_flux,
+        })
+    }
+
+    /// Solves the assembled system (previous pressures as the initial guess) and scatters
+    /// the pressures to the particles.
+    pub(crate) fn solve(
+        &mut self,
+        frame: &mut Frame<K, D>,
+        ppe: &Ppe,
+    ) -> Result<SolveReport, SolverError> {
+        let n = ppe.b.len();
+        let mut x = vec![0.0; n];
+        // The guess must agree with the Dirichlet values: where one particle is pinned, the
+        // previous pressure is shifted to its level (a constant offset is the slowest mode).
+        let offset = match ppe.fluid_row.iter().position(Option::is_none) {
+            Some(i) if !frame.free_surface => frame.fluid.p[i],
+            _ => 0.0,
+        };
+        // A source at round-off level (a divergence-free lattice) is no source: a relative
+        // tolerance on it would chase noise.
+        let mean_vol = frame.fluid.vol.iter().sum::<f64>() / frame.fluid.len() as f64;
+        let b_scale = mean_vol * frame.rho0 * frame.u_ref.max(1e-12)
+            / (frame.kernel.h * self.dt.max(1e-300))
+            * (n as f64).sqrt();
+        let nb = ppe.b.iter().map(|b| b * b).sum::<f64>().sqrt();
+        let mut b_owned;
+        let mut b = &ppe.b;
+        if nb < 1e-11 * b_scale {
+            b_owned = ppe.b.clone();
+            b_owned.iter_mut().for_each(|v| *v = 0.0);
+            b = &b_owned;
+        }
+        for (i, r) in ppe.fluid_row.iter().enumerate() {
+            if let Some(r) = r {
+                x[*r] = frame.fluid.p[i] - offset;
+            }
+        }
+        for (w, r) in ppe.wall_row.iter().enumerate() {
+            if let Some(r) = r {
+                x[*r] = frame.walls.p[w] - offset;
+            }
+        }
+        let rep = self
+            .linear
+            .solve(&ppe.a, b, &mut x)
+            .map_err(SolverError::LinearSolver)?;
+        if !rep.residual.is_finite() || rep.residual > 1e-3_f64.max(100.0 * self.opts.tol) {
+            return Err(SolverError::LinearSolver(format!(
+                "{} left a relative residual of {:.3e} after {} iterations at t = {:.6e}",
+                self.linear.name(),
+                rep.residual,
+                rep.iterations,
+                frame.clock.time
+            )));
+        }
+        for (i, r) in ppe.fluid_row.iter().enumerate() {
+            frame.fluid.p[i] = match (r, self.role[i]) {
+                (Some(r), _) => x[*r],
+                (None, Role::Dirichlet(p)) => p,
+                (None, Role::Unknown) => 0.0,
+            };
+        }
+        for (w, r) in ppe.wall_row.iter().enumerate() {
+            frame.walls.p[w] = r.map_or(0.0, |r| x[r]);
+        }
+        if !frame.free_surface && !frame.has_walls {
+            // Periodic: report the pressure with zero volume-weighted mean.
+            let (sv, sp) = frame
+                .fluid
+                .vol
+                .iter()
+                .zip(&frame.fluid.p)
+                .fold((0.0, 0.0), |(a, b), (v, p)| (a + v, b + v * p));
+            let mean = sp / sv;
+            for p in &mut frame.fluid.p {
+                *p -= mean;
+            }
+        }
+        Ok(rep)
+    }
+
+    /// Pressure gradient in difference form over fluid and wall neighbours, renormalised
+    /// (exact for linear fields, also where the support is cut) when asked.
+    pub(crate) fn pressure_gradient(&self, frame: &Frame<K, D>, out: &mut [Vector<D>]) {
+        let k = &frame.kernel;
+        let support = k.support();
+        let (f, w) = (&frame.fluid, &frame.walls);
+        let (fl, wl) = (&frame.fluid_list, &frame.wall_list);
+        let has_walls = frame.has_walls;
+        let renorm = self.opts.grad_correction;
+        let dry = &self.dry;
+        par_gather(out, |i, out| {
+            let xi = f.x[i];
+            let pi = f.p[i];
+            let pair = |(g, m): (Vector<D>, Mat<D>), vol: f64, pj: f64, d: Vector<D>, r: f64| {
+                if r <= 0.0 {
+                    return (g, m);
+                }
+                let grad = d * k.f_ij(r);
+                let m = if renorm {
+                    m - moment_term(&grad, vol, &d)
+                } else {
+                    m
+                };
+                (g + scalar_term(&grad, vol, pj - pi), m)
+            };
+            let mut acc = fl.fold_neighbours(
+                &xi,
+                &f.x,
+                support,
+                (Vector::zeros(), Mat::zeros()),
+                |a, j, d, r| pair(a, f.vol[j], f.p[j], d, r),
+            );
+            if has_walls {
+                acc = wl.fold_neighbours(&xi, &w.x, support, acc, |a, j, d, r| {
+                    if dry.get(j).copied().unwrap_or(false) {
+                        a
+                    } else {
+                        pair(a, w.vol[j], w.p[j], d, r)
+                    }
+                });
+            }
+            let (mut gp, m) = acc;
+            // The moment matrix is the identity in a full support and about I / 2 at a flat
+            // free surface; a particle with a few neighbours on one side (spray) has a nearly
+            // singular one, whose inverse would turn round-off into a huge gradient. Such a
+            // particle keeps the plain gradient.
+            // (The Frobenius norm of the inverse bounds 1 / lambda_min from above.)
+            if renorm {
+                gp = renormalise_guarded(&m, gp, MIN_MOMENT_EIGENVALUE);
+            }
+            *out = gp;
+        });
+    }
+
+    /// `u = u* - dt grad p / rho0`.
+    pub(crate) fn correct(&mut self, frame: &mut Frame<K, D>, dt: f64) {
+        let mut g = std::mem::take(&mut self.grad_p);
+        g.resize(frame.fluid.len(), Vector::zeros());
+        self.pressure_gradient(frame, &mut g);
+        let scale = dt / frame.rho0;
+        for ((v, us), gp) in frame.fluid.v.iter_mut().zip(&self.u_star).zip(&g) {
+            *v = us - gp * scale;
+        }
+        self.grad_p = g;
+    }
+
+    /// Discrete velocity divergence `-sum_j V_j (u_i - u_j) . grad W_ij` of the fluid (walls
+    /// at their own velocity), on the current neighbour lists (for tests).
+    pub fn velocity_divergence(&self, frame: &Frame<K, D>) -> Vec<f64> {
+        let k = &frame.kernel;
+        let support = k.support();
+        let f = &frame.fluid;
+        let fl = &frame.fluid_list;
+        let mut out = vec![0.0; f.len()];
+        par_gather(&mut out, |i, o| {
+            let xi = f.x[i];
+            let ui = f.v[i];
+            *o = -fl.fold_neighbours(&xi, &f.x, support, 0.0, |a, j, d, r| {
+                if j == i {
+                    a
+                } else {
+                    a + f.vol[j] * (ui - f.v[j]).dot(&d) * k.f_ij(r)
+                }
+            });
+        });
+        out
+    }
+}

@@ -1,0 +1,73 @@
+//! Particle shifting of ISPH (Lind, Xu, Stansby & Rogers 2012): `dr = -A h U dt grad C`,
+//! with the anti-clustering weight and the free-surface rule of `sph_core::terms::shifting`;
+//! never towards a wall (the free-surface tangent at a wall corner points into it), and at
+//! most a fifth of a spacing per step.
+
+use crate::method::Isph;
+use sph_core::frame::Frame;
+use sph_core::neighbours::par_gather;
+use sph_core::terms::free_surface::NEAR_FRACTION;
+use sph_core::terms::shifting::{anti_clustering_weight, cap_length, free_surface_rule};
+use sph_core::{KernelShape, Vector};
+
+impl<K: KernelShape, const D: usize> Isph<K, D> {
+    /// Shifting displacement (Lind et al. 2012): `dr = -A h U dt grad C`, with the
+    /// anti-clustering weight `1 + 0.2 (W / W(dx))^4`; tangential only near a free surface.
+    pub(crate) fn shifting_pass(&mut self, frame: &Frame<K, D>, dt: f64) {
+        let k = &frame.kernel;
+        let support = k.support();
+        let (f, w) = (&frame.fluid, &frame.walls);
+        let (fl, wl) = (&frame.fluid_list, &frame.wall_list);
+        let has_walls = frame.has_walls;
+        let vmax = f.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        // With a free surface the current largest speed, so that a fluid at rest is not
+        // shifted (it would move its surface); otherwise the reference speed as well, so that
+        // the particles stay regular while a flow decays.
+        let speed = if frame.free_surface {
+            vmax
+        } else {
+            vmax.max(frame.u_ref)
+        };
+        let coef = self.opts.shift_coeff * k.h * speed * dt;
+        let w_dx = k.w(frame.dx);
+        let max_shift = 0.2 * frame.dx;
+        let surf = &self.surface;
+        let free_surface = frame.free_surface;
+        let near = NEAR_FRACTION * D as f64;
+        let limit = self.opts.surface_threshold * D as f64;
+        par_gather(&mut self.shift, |i, out| {
+            let xi = f.x[i];
+            let pair = |c: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
+                if r <= 0.0 {
+                    return c;
+                }
+                c + d * (vol * k.f_ij(r) * anti_clustering_weight(k.w(r) / w_dx))
+            };
+            let mut c = fl.fold_neighbours(&xi, &f.x, support, Vector::zeros(), |a, j, d, r| {
+                pair(a, f.vol[j], d, r)
+            });
+            // Direction away from the walls (zero without wall neighbours).
+            let mut away = Vector::<D>::zeros();
+            if has_walls {
+                c = wl.fold_neighbours(&xi, &w.x, support, c, |a, j, d, r| pair(a, w.vol[j], d, r));
+                away = wl.fold_neighbours(&xi, &w.x, support, away, |a, j, d, r| {
+                    a + d * (w.vol[j] * k.w(r))
+                });
+            }
+            let mut s = -c * coef;
+            if free_surface && surf[i].div_r < near {
+                s = free_surface_rule(s, &surf[i].normal, surf[i].div_r < limit);
+            }
+            // Never towards a wall (the free-surface tangent at a wall corner points into it).
+            let an = away.norm();
+            if an > 0.0 {
+                let nw = away / an;
+                let into = s.dot(&nw);
+                if into < 0.0 {
+                    s -= nw * into;
+                }
+            }
+            *out = cap_length(s, max_shift);
+        });
+    }
+}

@@ -1,0 +1,257 @@
+//! Tests of the ISPH method: the projection on known fields, decay, rest, solver agreement,
+//! the wall condition, options and restart.
+
+use crate::method::{Isph, IsphSolver};
+use crate::options::IsphOptions;
+use sph_core::kernel::WendlandC2;
+use sph_core::samples::{hydrostatic_tank, taylor_green, taylor_green_velocity};
+use sph_core::{OptionMap, Scene, Solver, SolverError, Vector};
+use std::f64::consts::PI;
+
+fn isph(scene: &Scene<2>, opts: &[&str]) -> IsphSolver<WendlandC2, 2> {
+    let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let o = IsphOptions::from_map(&mut om, scene).unwrap();
+    Isph::<WendlandC2, 2>::build(scene, o).unwrap()
+}
+
+/// One projection of length `dt`, without time bookkeeping.
+fn project(s: &mut IsphSolver<WendlandC2, 2>, dt: f64) {
+    s.method.project(&mut s.frame, dt).unwrap();
+}
+
+/// The discrete velocity divergence on a fresh index.
+fn divergence(s: &mut IsphSolver<WendlandC2, 2>) -> Vec<f64> {
+    s.ensure_index();
+    s.method.velocity_divergence(&s.frame)
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+#[test]
+fn a_projection_removes_divergence_and_keeps_a_solenoidal_field() {
+    let scene = taylor_green(32, 1e6);
+    // A solenoidal field stays solenoidal. (A step short enough that the particles do
+    // not move: the divergence is measured on the lattice the projection saw.)
+    let mut s = isph(&scene, &["shifting=off"]);
+    project(&mut s, 1e-6);
+    let d0 = max_abs(&divergence(&mut s));
+    assert!(
+        d0 < 1e-2,
+        "divergence of the projected Taylor-Green field {d0}"
+    );
+    // A field with a gradient part: the projection removes it.
+    let mut s = isph(&scene, &["shifting=off", "solver=lu"]);
+    for (x, v) in s
+        .frame
+        .fluid
+        .x
+        .clone()
+        .iter()
+        .zip(s.frame.fluid.v.iter_mut())
+    {
+        let (a, b) = (2.0 * PI * x[0], 2.0 * PI * x[1]);
+        *v = taylor_green_velocity(x)
+            + Vector::<2>::new(a.cos() * b.sin(), a.sin() * b.cos()) * (0.3 * 2.0 * PI);
+    }
+    let before = max_abs(&divergence(&mut s));
+    project(&mut s, 1e-6);
+    let after = max_abs(&divergence(&mut s));
+    println!("divergence {before:.3e} -> {after:.3e} (solenoidal: {d0:.3e})");
+    // Approximate projection: div(grad) and the SPH Laplacian differ at O((k h)^2), 4% here.
+    assert!(after < 0.06 * before, "divergence {before} -> {after}");
+}
+
+#[test]
+fn taylor_green_decays_at_the_viscous_rate() {
+    let re = 50.0;
+    let scene = taylor_green(24, re);
+    let mut s = isph(&scene, &[]);
+    s.set_end_time(0.2);
+    let mut iterations = 0;
+    while s.time() < 0.2 - 1e-12 {
+        iterations += s.step().unwrap().iterations;
+    }
+    assert!(iterations > 0);
+    let vmax = s.frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let exact = (-8.0 * PI * PI / re * 0.2).exp();
+    println!("max speed {vmax:.5} vs {exact:.5} in {} steps", s.steps());
+    assert!(((vmax - exact) / exact).abs() < 0.03, "{vmax} vs {exact}");
+    let st = s.method.ppe_stats();
+    assert!(st.max_residual < 1e-8, "residual {}", st.max_residual);
+    assert!(s.timings().ran("ppe_assembly") && s.timings().ran("ppe_solve"));
+    assert!(!s.timings().ran("free_surface") && !s.timings().ran("walls"));
+}
+
+#[test]
+fn hydrostatic_tank_stays_at_rest() {
+    let scene = hydrostatic_tank(10, 0.5, 0.6);
+    let mut s = isph(&scene, &[]);
+    for _ in 0..40 {
+        s.step().unwrap();
+    }
+    let vmax = s.frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let (rho, g, h) = (1000.0, 9.81, 0.5);
+    let perr = s
+        .frame
+        .fluid
+        .x
+        .iter()
+        .zip(&s.frame.fluid.p)
+        .map(|(x, p)| (p - rho * g * (h - x[1])).abs())
+        .fold(0.0, f64::max)
+        / (rho * g * h);
+    println!("max speed {vmax:.3e}, pressure error {perr:.3e}");
+    assert!(vmax < 1e-3 * (g * h).sqrt(), "{vmax}");
+    assert!(perr < 0.02, "{perr}");
+    assert!(s.timings().ran("free_surface"));
+}
+
+#[test]
+fn cg_runs_the_same_as_bicgstab() {
+    // Periodic with one pinned particle, and walls with a free surface (from zero
+    // pressure: the tank starts at its hydrostatic pressure, which needs no iteration).
+    for (name, scene, steps) in [
+        ("taylor-green", taylor_green(16, 100.0), 5),
+        ("hydrostatic", hydrostatic_tank(10, 0.5, 0.6), 3),
+    ] {
+        let run = |solver: &str| {
+            let mut s = isph(&scene, &[solver]);
+            s.frame.fluid.p.iter_mut().for_each(|p| *p = 0.0);
+            let mut iterations = 0;
+            for _ in 0..steps {
+                iterations += s.step().unwrap().iterations;
+            }
+            let mut p: Vec<(u32, f64)> = s
+                .frame
+                .fluid
+                .id
+                .iter()
+                .zip(&s.frame.fluid.p)
+                .map(|(&i, &p)| (i, p))
+                .collect();
+            p.sort_by_key(|e| e.0);
+            (p, iterations, s.method.ppe_stats().max_residual)
+        };
+        let (pb, ib, rb) = run("solver=bicgstab");
+        let (pc, ic, rc) = run("solver=cg");
+        let scale = pb.iter().fold(0.0f64, |m, e| m.max(e.1.abs()));
+        let diff = pb
+            .iter()
+            .zip(&pc)
+            .fold(0.0f64, |m, (b, c)| m.max((b.1 - c.1).abs()));
+        println!(
+            "{name}: bicgstab {ib} iterations (residual {rb:.1e}), cg {ic} ({rc:.1e}), \
+             |p_cg - p_bicgstab| / |p| {:.1e}",
+            diff / scale
+        );
+        assert!(ic > 0 && rc < 1e-8, "{name}: cg residual {rc}");
+        assert!(diff < 1e-5 * scale, "{name}: {diff} of {scale}");
+    }
+}
+
+/// A column falling on the floor of a tank is stopped by one projection: the wall flux
+/// condition takes out the normal velocity at the floor, and incompressibility the rest of
+/// the column's. Without it the floor only pushes back through the divergence source.
+#[test]
+fn a_falling_column_is_stopped_at_the_floor_in_one_step() {
+    let scene = hydrostatic_tank(12, 0.5, 0.6);
+    let fall = 0.5;
+    let run = |opts: &[&str]| {
+        let mut s = isph(&scene, opts);
+        for v in &mut s.frame.fluid.v {
+            v[1] = -fall;
+        }
+        project(&mut s, 1e-3);
+        let bottom = s
+            .frame
+            .fluid
+            .x
+            .iter()
+            .zip(&s.frame.fluid.v)
+            .filter(|(x, _)| x[1] < 2.0 * scene.dx)
+            .map(|(_, v)| v[1].abs())
+            .fold(0.0, f64::max);
+        let mean = s.frame.fluid.v.iter().map(|v| v[1]).sum::<f64>() / s.frame.fluid.len() as f64;
+        (bottom, mean)
+    };
+    let (bottom, mean) = run(&["shifting=off"]);
+    let (bottom0, mean0) = run(&["shifting=off", "wall_flux=false"]);
+    println!(
+        "after one step: floor layer |v_y| {bottom:.3e}, mean v_y {mean:.3e} \
+         (without the flux term {bottom0:.3e}, {mean0:.3e}; falling at {fall})"
+    );
+    // Measured: floor layer 0.062 (12% of the fall), mean -0.016; without the term 0.40
+    // and -0.28. (Before the source left the normal approach to the wall condition, the
+    // wall counted twice and the column bounced back at +0.22.)
+    assert!(
+        bottom < 0.15 * fall && mean.abs() < 0.05 * fall,
+        "{bottom} {mean}"
+    );
+    assert!(bottom0 > bottom && mean0.abs() > mean.abs());
+}
+
+/// Prints the fastest particle every 5 steps of a dam break (N = 40): a diagnostic of the
+/// open problem at the top of the left wall, where the run blows up near t = 0.12.
+#[test]
+#[ignore]
+fn dam_break_trace() {
+    let scene = sph_core::samples::dam_break(40);
+    let mut s = isph(&scene, &[]);
+    for k in 0..200 {
+        s.step().unwrap();
+        if k % 5 != 0 {
+            continue;
+        }
+        let (mut vm, mut im) = (0.0, 0);
+        for i in 0..s.frame.fluid.len() {
+            if s.frame.fluid.v[i].norm() > vm {
+                vm = s.frame.fluid.v[i].norm();
+                im = i;
+            }
+        }
+        let i = im;
+        println!(
+            "t {:.4} vmax {:.3e} id {} at {:?} v {:?} p {:.2} divr {:.3} role {:?} ndry {}",
+            s.frame.clock.time,
+            vm,
+            s.frame.fluid.id[i],
+            s.frame.fluid.x[i],
+            s.frame.fluid.v[i],
+            s.frame.fluid.p[i],
+            s.method.surface[i].div_r,
+            s.method.role[i],
+            s.method.dry.iter().filter(|d| **d).count()
+        );
+    }
+}
+
+#[test]
+fn options_reject_unknown_keys_and_bad_values() {
+    let scene = taylor_green(8, 100.0);
+    for bad in ["solvr=lu", "solver=gmres", "source=x", "tol=0", "hdx=0.1"] {
+        let mut om = OptionMap::parse(&[bad.to_string()]).unwrap();
+        let e = crate::new_solver(&scene, &mut om).err().expect(bad);
+        assert!(matches!(e, SolverError::Option(_)), "{bad}: {e}");
+    }
+}
+
+#[test]
+fn checkpoint_restart_is_bit_for_bit() {
+    let scene = taylor_green(12, 100.0);
+    let mut a = isph(&scene, &[]);
+    for _ in 0..5 {
+        a.step().unwrap();
+    }
+    let cp = a.checkpoint();
+    for _ in 0..5 {
+        a.step().unwrap();
+    }
+    let mut b = isph(&scene, &[]);
+    b.restore(&cp).unwrap();
+    for _ in 0..5 {
+        b.step().unwrap();
+    }
+    assert_eq!(a.fields().fluid, b.fields().fluid);
+}
