@@ -6,7 +6,8 @@
 //! | [`cli`] | the command line (clap) and the `list` text |
 //! | [`cases`] | the case registry, the `Case` / `Observer` traits, one file per case |
 //! | [`variants`] | the method registry (`wcsph`, `isph`, `sph-ale`, `fvpm`) |
-//! | [`run`] | the runner: one case, one variant, one resolution; its `RunSummary` |
+//! | [`run`] | the runner: one case, one variant, one resolution |
+//! | [`records`] | what runs leave behind: `RunSummary` (`summary.json`), `RunRecord`, `results.csv` rows |
 //! | [`params`] | `--set key=value` case parameters |
 //! | [`metrics`] | relative error norms, RMS, curve interpolation |
 //! | [`reference`](mod@reference) | reference tables (`data/*.csv`) |
@@ -15,6 +16,26 @@
 //! | [`report`] | a study's charts, `REPORT.md` and `index.html` |
 //! | [`plot`] | charts and particle scatter plots (plotters) |
 //! | [`recommend`] | the variant recommendation from a results table |
+//!
+//! # Layers
+//!
+//! A module imports only modules of the layers below its own (no import circles):
+//!
+//! ```text
+//! cli                                    the command line
+//! study                                  plans and runs a study, writes results.csv, calls report
+//! report                                 charts, REPORT.md, index.html
+//! recommend                              ranks the rows of a results table
+//! run                                    the runner (builds a case, drives a variant)
+//! variants                               the method registry; which case a variant cannot run
+//! cases/                                 the cases: a leaf above the base (imports neither run nor variants)
+//! records                                RunSummary, RunRecord, ResultRow (imports no crate module)
+//! params  metrics  reference  rng  plot  the base (import no crate module)
+//! ```
+//!
+//! `run` re-exports `RunSummary`, `read_summary`, `write_summary` and `CURVE_SAMPLES`, and
+//! `study` re-exports the `results.csv` items of [`records`], so that their older paths still
+//! work.
 
 pub mod cases;
 pub mod cli;
@@ -22,6 +43,7 @@ pub mod metrics;
 pub mod params;
 pub mod plot;
 pub mod recommend;
+pub mod records;
 pub mod reference;
 pub mod report;
 pub mod rng;

@@ -2,7 +2,7 @@
 //! target error in the least wall time (with the runner-up and the time ratio), or, without
 //! a target, the Pareto front of error against time.
 
-use crate::study::ResultRow;
+use crate::records::ResultRow;
 use anyhow::{bail, Result};
 use std::fmt::Write as _;
 

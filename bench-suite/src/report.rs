@@ -6,8 +6,8 @@ use crate::cases::{self, dam_break, dam_break_impact, lid_cavity, AnyCase};
 use crate::metrics::{linear_fit, moving_average};
 use crate::plot::{scatter, Chart, Series, Style};
 use crate::recommend::{self, Candidate};
+use crate::records::{options_text, ResultRow, RunRecord, RunSummary};
 use crate::reference::Table;
-use crate::study::{options_text, ResultRow, RunRecord, Study};
 use crate::variants::{cannot_run, VARIANTS};
 use anyhow::{Context, Result};
 use std::collections::BTreeSet;
@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Reference points for a run's curve (from its summary, e.g. Ghia's table at its `re`).
-type ReferenceFn = fn(&crate::run::RunSummary) -> Option<Vec<(f64, f64)>>;
+type ReferenceFn = fn(&RunSummary) -> Option<Vec<(f64, f64)>>;
 
 /// One curve chart of a case.
 struct CurveSpec {
@@ -64,16 +64,16 @@ const fn spec(
     }
 }
 
-fn ghia_u(s: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+fn ghia_u(s: &RunSummary) -> Option<Vec<(f64, f64)>> {
     lid_cavity::ghia(s.params.get("re")?.as_f64()?).map(|g| g.0)
 }
-fn ghia_v(s: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+fn ghia_v(s: &RunSummary) -> Option<Vec<(f64, f64)>> {
     lid_cavity::ghia(s.params.get("re")?.as_f64()?).map(|g| g.1)
 }
-fn martin_moyce(_: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+fn martin_moyce(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
     Some(dam_break::martin_moyce())
 }
-fn buchner(_: &crate::run::RunSummary) -> Option<Vec<(f64, f64)>> {
+fn buchner(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
     let mut b = dam_break_impact::buchner();
     b.sort_by(|a, c| a.0.total_cmp(&c.0));
     Some(b)
@@ -649,20 +649,21 @@ fn html_escape(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// Writes the charts, `REPORT.md` and `index.html` of a study into `out`.
-pub fn write(study: &Study, records: &[RunRecord], out: &Path) -> Result<()> {
+/// Writes the charts, `REPORT.md` and `index.html` of a study (its `name` and one-line
+/// `description`, its run records) into `out`.
+pub fn write(name: &str, description: &str, records: &[RunRecord], out: &Path) -> Result<()> {
     let total: f64 = records.iter().map(|r| r.summary.wall_s).sum();
     let mut md = format!(
         "# Study `{}`\n\n{}\n\n{} runs, {:.1} s of solver time in all. Best = the fastest run that reaches twice the case's smallest error in its first metric (`bench-suite recommend --target-error`).\n\n",
-        study.name,
-        study.description,
+        name,
+        description,
         records.len(),
         total
     );
     let mut html = format!(
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>sphbench study {0}</title>\n<style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}table{{border-collapse:collapse;font-size:13px}}td,th{{border:1px solid #bbb;padding:3px 6px}}img{{max-width:100%}}figure{{display:inline-block;width:48%;margin:0.5%}}</style></head><body>\n<h1>Study {0}</h1><p>{1}</p><p>{2} runs, {3:.1} s of solver time in all. <b>best</b> = the fastest run that reaches twice the case's smallest error in its first metric.</p>\n",
-        html_escape(&study.name),
-        html_escape(&study.description),
+        html_escape(name),
+        html_escape(description),
         records.len(),
         total
     );

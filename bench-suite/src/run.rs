@@ -9,18 +9,15 @@ use crate::cases::{self, json, AnyCase, Case, CaseInfo, Outcome};
 use crate::params::Params;
 use crate::variants;
 use anyhow::{ensure, Context, Result};
-use serde::{Deserialize, Deserializer, Serialize};
 use sph_core::io::{write_columns, write_snapshot_csv, write_vtp};
 use sph_core::{OptionMap, ParticleKind, Scene, Solver};
-use std::collections::BTreeMap;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-/// About this many points per time curve by default (the observer is called when the time
-/// crosses each of [`Observer::samples`](cases::Observer::samples) equal intervals of
-/// `t_end`, at most once per step).
-pub const CURVE_SAMPLES: usize = 400;
+pub use crate::cases::CURVE_SAMPLES;
+pub use crate::records::{read_summary, write_summary, RunSummary};
+
 /// The last good state is kept at least every this many steps ...
 pub const CHECKPOINT_STEPS: u64 = 100;
 /// ... and at least every this fraction of `t_end`.
@@ -55,50 +52,6 @@ pub struct RunRequest {
     pub out: Option<PathBuf>,
     /// Whether to draw a progress bar on stderr (only drawn when stderr is a terminal).
     pub progress: bool,
-}
-
-/// The result of one run: the object of `run --json` and of `summary.json` (DESIGN.md
-/// section 4). Metrics that could not be computed are `null` (NaN here).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunSummary {
-    /// Case name.
-    pub case: String,
-    /// Variant name.
-    pub variant: String,
-    /// Method options in effect (given or default), from `OptionMap::used`.
-    pub options: BTreeMap<String, String>,
-    /// Resolution.
-    pub resolution: usize,
-    /// Dimension.
-    pub dim: usize,
-    /// Fluid particles.
-    pub particles: usize,
-    /// Steps taken.
-    pub steps: u64,
-    /// End time asked for.
-    pub t_end: f64,
-    /// Seconds spent in the solver's steps (construction and observation not included).
-    pub wall_s: f64,
-    /// `particles * steps / wall_s`.
-    pub updates_per_s: f64,
-    /// Whether the run reached `t_end` (or a steady state before it) without an error.
-    pub stable: bool,
-    /// The error that stopped the run, if any.
-    pub failure: Option<String>,
-    /// Error metrics by their CASES.md names.
-    #[serde(deserialize_with = "null_as_nan")]
-    pub errors: BTreeMap<String, f64>,
-    /// Case parameters, derived values (c0, dx, ...) and step statistics (h, dt).
-    pub params: BTreeMap<String, serde_json::Value>,
-    /// Seconds per solver pass.
-    pub timings: BTreeMap<String, f64>,
-}
-
-fn null_as_nan<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
-    let m: BTreeMap<String, Option<f64>> = BTreeMap::deserialize(d)?;
-    Ok(m.into_iter()
-        .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
-        .collect())
 }
 
 /// A finished run: its summary and where its files are.
@@ -390,19 +343,6 @@ pub fn run_with<const D: usize>(
         summary,
         out_dir: dir,
     })
-}
-
-/// Writes a summary as pretty JSON.
-pub fn write_summary(path: &Path, summary: &RunSummary) -> Result<()> {
-    let text = serde_json::to_string_pretty(summary)?;
-    std::fs::write(path, text + "\n").with_context(|| format!("writing {}", path.display()))
-}
-
-/// Reads a `summary.json`.
-pub fn read_summary(path: &Path) -> Result<RunSummary> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }
 
 fn progress_bar(wanted: bool, t_end: f64) -> Option<indicatif::ProgressBar> {

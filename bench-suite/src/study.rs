@@ -23,14 +23,19 @@
 //! reason, and the study goes on.
 
 use crate::cases;
-use crate::run::{self, read_summary, RunRequest, RunSummary};
+use crate::records::{read_summary, RunSummary};
+use crate::run::{self, RunRequest};
 use crate::variants;
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
+
+pub use crate::records::{
+    options_text, read_results, write_results, ResultRow, RunRecord, RESULT_COLUMNS,
+};
 
 /// The built-in studies: name, one line, TOML text. `default` measured 190 s in all (20 runs,
 /// wcsph and isph, 2 cores) on 2026-12-13; `smoke` about 1 s.
@@ -50,21 +55,6 @@ pub const BUILT_IN: &[(&str, &str, &str)] = &[
         "every case, every variant, three resolutions (hours)",
         include_str!("../studies/nextmuse.toml"),
     ),
-];
-
-/// The columns of `results.csv` (DESIGN.md section 4).
-pub const RESULT_COLUMNS: [&str; 11] = [
-    "case",
-    "variant",
-    "options",
-    "resolution",
-    "particles",
-    "steps",
-    "wall_s",
-    "updates_per_s",
-    "stable",
-    "metric",
-    "value",
 ];
 
 /// A study: what to run.
@@ -243,19 +233,6 @@ impl Study {
     }
 }
 
-/// A run of a study with its summary (a failure that kept it from starting included).
-#[derive(Clone, Debug, PartialEq)]
-pub struct RunRecord {
-    /// Case label.
-    pub case: String,
-    /// Variant label.
-    pub variant: String,
-    /// The summary.
-    pub summary: RunSummary,
-    /// Its folder.
-    pub dir: PathBuf,
-}
-
 /// The summary of a run that could not start, with the reason.
 pub fn failed_summary(req: &RunRequest, reason: String) -> RunSummary {
     let case = cases::find(&req.case).ok();
@@ -338,90 +315,8 @@ pub fn run_study(study: &Study, out: &Path, quiet: bool) -> Result<Vec<RunRecord
         records.push(r);
     }
     write_results(&out.join("results.csv"), &records)?;
-    crate::report::write(study, &records, out)?;
+    crate::report::write(&study.name, &study.description, &records, out)?;
     Ok(records)
-}
-
-/// The options of a summary as `k=v;k=v`.
-pub fn options_text(s: &RunSummary) -> String {
-    let o: Vec<String> = s.options.iter().map(|(k, v)| format!("{k}={v}")).collect();
-    o.join(";")
-}
-
-/// Writes `results.csv`: one row per run and metric; a failed run is one row with metric
-/// `failure` and the reason as its value; a run without metrics one row with metric `none`.
-pub fn write_results(path: &Path, records: &[RunRecord]) -> Result<()> {
-    let mut w =
-        csv::Writer::from_path(path).with_context(|| format!("writing {}", path.display()))?;
-    w.write_record(RESULT_COLUMNS)?;
-    for r in records {
-        let s = &r.summary;
-        let head = [
-            r.case.clone(),
-            r.variant.clone(),
-            options_text(s),
-            s.resolution.to_string(),
-            s.particles.to_string(),
-            s.steps.to_string(),
-            format!("{:.6}", s.wall_s),
-            format!("{:.6e}", s.updates_per_s),
-            s.stable.to_string(),
-        ];
-        let mut rows: Vec<(String, String)> = s
-            .errors
-            .iter()
-            .map(|(k, v)| (k.clone(), format!("{v:.6e}")))
-            .collect();
-        if let Some(f) = &s.failure {
-            rows.insert(0, ("failure".into(), f.replace('\n', " ")));
-        } else if rows.is_empty() {
-            rows.push(("none".into(), String::new()));
-        }
-        for (m, v) in rows {
-            let mut rec = head.to_vec();
-            rec.push(m);
-            rec.push(v);
-            w.write_record(&rec)?;
-        }
-    }
-    w.flush()?;
-    Ok(())
-}
-
-/// One row of `results.csv`.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct ResultRow {
-    /// Case label.
-    pub case: String,
-    /// Variant label.
-    pub variant: String,
-    /// Options in effect, `k=v;k=v`.
-    pub options: String,
-    /// Resolution.
-    pub resolution: usize,
-    /// Fluid particles.
-    pub particles: usize,
-    /// Steps.
-    pub steps: u64,
-    /// Solver seconds.
-    pub wall_s: f64,
-    /// Particle updates per second.
-    pub updates_per_s: f64,
-    /// Whether the run reached its end.
-    pub stable: bool,
-    /// Metric name (`failure` or `none` when there is no metric).
-    pub metric: String,
-    /// Its value (the reason for `failure`).
-    pub value: String,
-}
-
-/// Reads a `results.csv`.
-pub fn read_results(path: &Path) -> Result<Vec<ResultRow>> {
-    let mut r =
-        csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
-    r.deserialize()
-        .map(|row| row.with_context(|| format!("parsing {}", path.display())))
-        .collect()
 }
 
 /// What `list` shows of the built-in studies.

@@ -82,9 +82,14 @@ pub trait Observer<const D: usize> {
     /// How many equal intervals of `t_end` the runner records at (a probe signal that is
     /// averaged afterwards wants more).
     fn samples(&self) -> usize {
-        crate::run::CURVE_SAMPLES
+        CURVE_SAMPLES
     }
 }
+
+/// About this many points per time curve by default (the runner calls the observer when the
+/// time crosses each of [`Observer::samples`] equal intervals of `t_end`, at most once per
+/// step).
+pub const CURVE_SAMPLES: usize = 400;
 
 /// A case built at one resolution: the scene, the values it derived, and its observer.
 pub struct Setup<const D: usize> {
