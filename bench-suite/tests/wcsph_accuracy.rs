@@ -2,10 +2,24 @@
 //! that CI can afford (each run takes seconds). The figures at the resolutions are
 //! measured by `bench-suite run` and recorded in README.md.
 
+use bench_suite::cases::dam_break::martin_moyce;
+use bench_suite::metrics::interpolate;
+use bench_suite::reference::Table;
 use bench_suite::run::{run, RunRequest, RunSummary};
 use std::path::PathBuf;
 
 fn run_case(case: &str, resolution: usize, set: &[(&str, &str)]) -> RunSummary {
+    run_case_with_curves(case, resolution, set, &[]).0
+}
+
+/// [`run_case`], also returning the curves in `files` (CSV files of the run folder), read
+/// before the folder is removed.
+fn run_case_with_curves(
+    case: &str,
+    resolution: usize,
+    set: &[(&str, &str)],
+    files: &[&str],
+) -> (RunSummary, Vec<Table>) {
     let out: PathBuf = std::env::temp_dir().join(format!(
         "bench-suite-wcsph-{}-{case}-{resolution}",
         std::process::id()
@@ -22,9 +36,16 @@ fn run_case(case: &str, resolution: usize, set: &[(&str, &str)]) -> RunSummary {
         ..Default::default()
     };
     let s = run(&req).expect("run starts").summary;
+    let curves: Vec<Table> = files
+        .iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(out.join(f)).expect("the run wrote its curve");
+            Table::parse(&text).expect("the curve parses")
+        })
+        .collect();
     let _ = std::fs::remove_dir_all(&out);
     assert!(s.stable, "{case} at {resolution} blew up: {:?}", s.failure);
-    s
+    (s, curves)
 }
 
 #[test]
@@ -65,12 +86,60 @@ fn elliptic_drop_tracks_the_exact_semi_axis() {
     assert!(s.errors["shape_rms"] < 0.01, "{:?}", s.errors);
 }
 
+/// Largest fall of `y` from one sample to the next, over the pairs of samples that both
+/// satisfy `keep`.
+fn largest_fall(y: &[f64], keep: impl Fn(f64) -> bool) -> f64 {
+    y.windows(2)
+        .filter(|w| keep(w[0]) && keep(w[1]))
+        .map(|w| w[0] - w[1])
+        .fold(0.0, f64::max)
+}
+
 #[test]
-fn dam_break_front_reaches_the_far_wall() {
-    let s = run_case("dam-break", 12, &[]);
+fn dam_break_front_follows_martin_moyce_and_the_column_falls() {
+    let (s, curves) = run_case_with_curves("dam-break", 12, &[], &["front.csv", "height.csv"]);
     println!("dam-break N=12: {:?}", s.errors);
-    // No time shift: inviscid SPH leads Martin & Moyce (see README); here only the run and
-    // a front error of the right size are checked.
+    let (front, height) = (&curves[0], &curves[1]);
+    let (t, z) = (front.column(0), front.column(1));
+    let h = height.column(1);
+    // One particle spacing in Z = x / a at N = 12.
+    let dz = 1.0 / 12.0;
+    // Measured 0.152 at N = 12 (README: 0.15 at N = 12, 0.29 at N = 40; the 0.15 is for
+    // N = 40 and not met there). Bound: measured + 0.05.
     let e = s.errors["front_rms"];
-    assert!(e.is_finite() && e < 0.6, "{e}");
+    assert!(e < 0.2, "front_rms {e}");
+    // Z against each Martin & Moyce point (T > 0, Z < 3.8): inviscid SPH leads the experiment,
+    // measured Z_sim - Z_ref from -0.075 (T = 0.41) to +0.198 (T = 2.20). Bound: three spacings.
+    for (tr, zr) in martin_moyce()
+        .into_iter()
+        .filter(|&(tr, zr)| tr > 0.0 && zr < 3.8)
+    {
+        let zs = interpolate(&t, &z, tr).expect("the run covers the reference times");
+        assert!(
+            (zs - zr).abs() < 3.0 * dz,
+            "T = {tr}: Z {zs}, Martin & Moyce {zr}"
+        );
+    }
+    // Front speed dZ/dT between the reference points T = 1.43 and T = 2.98: Martin & Moyce
+    // (3.67 - 1.67) / 1.55 = 1.29, measured 1.31 (shallow-water theory: 2). Bound: 15 %.
+    let at = |tr: f64| interpolate(&t, &z, tr).unwrap();
+    let speed = (at(2.98) - at(1.43)) / (2.98 - 1.43);
+    assert!((speed / 1.29 - 1.0).abs() < 0.15, "front speed {speed}");
+    // The front only advances until it meets the right wall (Z = 4): measured largest step
+    // back 0.026 (a tip particle that breaks away, T = 2.70). Bound: half a spacing.
+    let back = largest_fall(&z, |zz| zz < 3.9);
+    assert!(back < 0.5 * dz, "the front stepped back by {back}");
+    // It reaches the far wall: measured Z = 3.972 at T = 3.3 (the wall at 4, minus half a spacing).
+    let z_end = *z.last().unwrap();
+    assert!(z_end > 4.0 - dz, "final front {z_end}");
+    // The residual column on the left wall, H = h / 2a, only falls: measured never rising
+    // over the 401 samples, from 1.000 to 0.422 at tau = t sqrt(g / a) = 2.33. Bounds: a rise
+    // of a tenth of a spacing (dx / 2a = 1/24), the final height within +- 0.05 of measured.
+    let rise = largest_fall(&h.iter().map(|v| -v).collect::<Vec<_>>(), |_| true);
+    assert!(rise < 0.1 / 24.0, "the residual column rose by {rise}");
+    let h_end = *h.last().unwrap();
+    assert!(
+        (h_end - 0.422).abs() < 0.05,
+        "final residual height {h_end}"
+    );
 }
