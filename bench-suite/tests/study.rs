@@ -1,7 +1,9 @@
 //! `bench-suite study smoke` end to end: the output folder holds results.csv (every planned
 //! run present), REPORT.md, index.html and the PNGs it links; a second call resumes.
 
+use bench_suite::cases;
 use bench_suite::study::{read_results, Study};
+use bench_suite::variants::cannot_run;
 use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::Command;
@@ -38,18 +40,27 @@ fn smoke_study_writes_results_report_and_plots_and_resumes() {
         );
         assert!(seen.contains(&key), "missing run {key:?}");
     }
-    // Every wcsph run of the smoke study is stable; an isph run that fails is a failure row
-    // with its reason (ISPH cannot yet run every case).
+    // Every run of the smoke study is stable except where the case says that the variant
+    // cannot run it (shock-tube with isph): those are failure rows that give the case's
+    // reason. No known blow-up falls inside the smoke study's end times (dam-break-impact
+    // with isph blows up after the impact, t = 0.55 s at N = 40; the smoke study stops at
+    // 0.05 s), so any other failure fails the test.
+    let mut cannot = 0;
     for r in &rows {
-        if r.variant == "isph" {
-            assert!(
-                r.stable || (r.metric == "failure" && !r.value.is_empty()),
-                "{r:?}"
-            );
-        } else {
-            assert!(r.stable, "{r:?}");
+        let case = cases::find(&r.case).expect("a smoke case is registered");
+        match cannot_run(&case, &r.variant) {
+            Some(reason) => {
+                assert!(
+                    !r.stable && r.metric == "failure" && r.value == reason,
+                    "{r:?}: expected the failure '{reason}'"
+                );
+                cannot += 1;
+            }
+            None => assert!(r.stable && r.metric != "failure", "{r:?}"),
         }
     }
+    // shock-tube x isph x two resolutions.
+    assert_eq!(cannot, 2, "runs that the variant cannot run");
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
     let mut pngs = 0;
