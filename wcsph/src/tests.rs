@@ -129,10 +129,10 @@ fn a_nan_is_a_blow_up_error_naming_the_particle() {
     let msg = err.to_string();
     assert!(matches!(err, SolverError::BlowUp(_)), "{msg}");
     assert!(msg.contains("non-finite"), "{msg}");
-    assert!(
-        msg.contains(&format!("id {id}")) || msg.contains("particle"),
-        "{msg}"
-    );
+    // The NaN velocity moves its particle to a NaN position, where no neighbour sees it:
+    // the report names that particle (by id: the set is reordered by cell).
+    assert!(msg.contains(&format!("(id {id})")), "{msg}");
+    assert!(msg.contains("position") || msg.contains("velocity"), "{msg}");
 }
 
 #[test]
