@@ -5,7 +5,6 @@
 //! leaves out.
 
 use crate::method::Isph;
-use sph_core::boundary::extrapolate_wall_state;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
 use sph_core::{KernelShape, Vector};
@@ -13,17 +12,7 @@ use sph_core::{KernelShape, Vector};
 impl<K: KernelShape, const D: usize> Isph<K, D> {
     /// The wall state (Adami et al. 2012): the no-slip ghost velocity the viscous term reads.
     pub(crate) fn walls_pass(&mut self, frame: &Frame<K, D>) {
-        extrapolate_wall_state(
-            &frame.walls,
-            &frame.fluid,
-            &frame.fluid_list,
-            &frame.kernel,
-            &frame.eos,
-            frame.accel,
-            frame.walls.vector("a"),
-            frame.slip,
-            &mut self.wall_state,
-        );
+        frame.extrapolate_walls(&mut self.wall_state);
     }
 
     /// The per-wall-particle arrays that follow from the (fixed) walls, in their current

@@ -16,7 +16,7 @@
 //!
 //! The smallest method, a free-streaming one, is in this module's tests (about 40 lines).
 
-use crate::boundary::WallSlip;
+use crate::boundary::{extrapolate_wall_state, WallSlip, WallState};
 use crate::diagnostics::{check_state, BlowUpBounds};
 use crate::eos::EquationOfState;
 use crate::geometry::WALL_NORMAL;
@@ -252,6 +252,23 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
         let r = f(self);
         self.timings.add(pass, t0.elapsed().as_secs_f64());
         r
+    }
+
+    /// The state of every wall particle extrapolated from the fluid (Adami, Hu & Adams 2012,
+    /// [`extrapolate_wall_state`]) with the scene's gravity, wall accelerations (the walls'
+    /// vector field `a`, if any) and slip condition.
+    pub fn extrapolate_walls(&self, out: &mut [WallState<D>]) {
+        extrapolate_wall_state(
+            &self.walls,
+            &self.fluid,
+            &self.fluid_list,
+            &self.kernel,
+            &self.eos,
+            self.accel,
+            self.walls.vector("a"),
+            self.slip,
+            out,
+        );
     }
 
     /// The wall particles when the scene has walls, else an empty slice (a fold over them

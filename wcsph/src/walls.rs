@@ -3,24 +3,13 @@
 //! read the walls' pressure and density like the fluid's.
 
 use crate::method::Wcsph;
-use sph_core::boundary::extrapolate_wall_state;
 use sph_core::frame::Frame;
 use sph_core::KernelShape;
 
 impl<K: KernelShape, const D: usize> Wcsph<K, D> {
     /// Extrapolates the wall state and copies its pressure and density to the walls.
     pub(crate) fn walls_pass(&mut self, frame: &mut Frame<K, D>) {
-        extrapolate_wall_state(
-            &frame.walls,
-            &frame.fluid,
-            &frame.fluid_list,
-            &frame.kernel,
-            &frame.eos,
-            frame.accel,
-            frame.walls.vector("a"),
-            frame.slip,
-            &mut self.wall_state,
-        );
+        frame.extrapolate_walls(&mut self.wall_state);
         for (w, s) in self.wall_state.iter().enumerate() {
             frame.walls.p[w] = s.p;
             frame.walls.rho[w] = s.rho;
