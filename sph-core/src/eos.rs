@@ -1,7 +1,19 @@
 //! Equations of state for weakly compressible flow: Tait (Batchelor 1967; Monaghan 1994)
 //! and linear, each with a background pressure.
 
+use crate::scene::Scene;
 use serde::{Deserialize, Serialize};
+
+/// Which equation of state a scene declares (`sph_core::scene::Physics::eos`); the solver
+/// builds it with [`EquationOfState::for_scene`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum EosKind {
+    /// Tait with gamma = 7 (water).
+    #[default]
+    Tait,
+    /// Linear, `p = c0^2 (rho - rho0) + p_b`.
+    Linear,
+}
 
 /// An equation of state p(rho) with its inverse and sound speed.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -41,6 +53,15 @@ impl EquationOfState {
     /// Linear EOS.
     pub fn linear(rho0: f64, c0: f64, p_b: f64) -> Self {
         Self::Linear { rho0, c0, p_b }
+    }
+    /// The equation of state a scene declares, with its reference density, sound speed and
+    /// background pressure.
+    pub fn for_scene<const D: usize>(scene: &Scene<D>) -> Self {
+        let (rho0, c0, p_b) = (scene.rho0, scene.c0, scene.background_pressure);
+        match scene.physics.eos {
+            EosKind::Tait => Self::tait(rho0, c0, p_b),
+            EosKind::Linear => Self::linear(rho0, c0, p_b),
+        }
     }
     /// Reference density.
     pub fn rho0(&self) -> f64 {
@@ -145,5 +166,22 @@ mod tests {
             }
             assert!((eos.pressure(eos.rho0()) - eos.background()).abs() < 1e-9);
         }
+    }
+
+    #[test]
+    fn the_scene_declares_its_eos() {
+        let mut scene = crate::samples::taylor_green(4, 100.0);
+        scene.background_pressure = 5.0;
+        let (rho0, c0) = (scene.rho0, scene.c0);
+        assert_eq!(scene.physics.eos, EosKind::Tait);
+        assert_eq!(
+            EquationOfState::for_scene(&scene),
+            EquationOfState::tait(rho0, c0, 5.0)
+        );
+        scene.physics.eos = EosKind::Linear;
+        assert_eq!(
+            EquationOfState::for_scene(&scene),
+            EquationOfState::linear(rho0, c0, 5.0)
+        );
     }
 }

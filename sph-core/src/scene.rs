@@ -21,6 +21,8 @@ pub struct Physics<const D: usize> {
     pub periodic: [bool; D],
     /// A uniform body-force acceleration other than gravity (e.g. the Poiseuille drive).
     pub body_force: Option<Vector<D>>,
+    /// The equation of state of the fluid (weakly compressible methods; default Tait).
+    pub eos: crate::eos::EosKind,
 }
 
 impl<const D: usize> Default for Physics<D> {
@@ -33,6 +35,7 @@ impl<const D: usize> Default for Physics<D> {
             free_surface: false,
             periodic: [false; D],
             body_force: None,
+            eos: crate::eos::EosKind::Tait,
         }
     }
 }

@@ -1,7 +1,7 @@
 //! wcsph: weakly compressible SPH.
 //!
 //! - Continuity with the delta-SPH diffusive term and renormalised density gradient
-//!   (Antuono, Colagrossi, Marrone & Molteni 2010; Antuono et al. 2012), Tait or linear EOS.
+//!   (Antuono, Colagrossi, Marrone & Molteni 2010; Antuono et al. 2012), with the equation of state the scene declares (Tait or linear).
 //! - Momentum with the symmetric pressure gradient, Monaghan (1992) artificial viscosity and
 //!   the laminar viscosity of Morris, Fox & Zhu (1997).
 //! - Walls as dummy particles with extrapolated pressure (Adami, Hu & Adams 2012), in sph-core.

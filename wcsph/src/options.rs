@@ -1,36 +1,8 @@
-//! WCSPH options (`--opt key=value`), with their defaults.
+//! WCSPH options (`--opt key=value`), with their defaults. The equation of state is not an
+//! option: the scene declares it (`Physics::eos`).
 
 use sph_core::time::Integrator;
 use sph_core::{KernelChoice, OptionMap, Scene, SolverError};
-
-/// Which equation of state.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum EosChoice {
-    /// Tait, gamma = 7.
-    Tait,
-    /// Linear.
-    Linear,
-}
-
-impl std::str::FromStr for EosChoice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "tait" => Ok(Self::Tait),
-            "linear" => Ok(Self::Linear),
-            _ => Err(format!("unknown eos '{s}' (known: tait, linear)")),
-        }
-    }
-}
-
-impl std::fmt::Display for EosChoice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Tait => "tait",
-            Self::Linear => "linear",
-        })
-    }
-}
 
 /// Which diffusive term in the continuity equation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -98,8 +70,6 @@ pub struct WcsphOptions {
     pub cleaning: bool,
     /// Cleaning damping sigma (`cleaning_sigma`).
     pub cleaning_sigma: f64,
-    /// Equation of state (`eos`).
-    pub eos: EosChoice,
     /// Time integrator (`integrator`).
     pub integrator: Integrator,
     /// Acoustic CFL number (`cfl`).
@@ -142,7 +112,6 @@ impl WcsphOptions {
             tvf_pb: opts.take("tvf_pb", scene.rho0 * scene.c0 * scene.c0)?,
             cleaning: opts.take("cleaning", false)?,
             cleaning_sigma: opts.take("cleaning_sigma", 1.0)?,
-            eos: opts.take("eos", EosChoice::Tait)?,
             integrator: opts.take("integrator", Integrator::Pec)?,
             cfl: opts.take("cfl", 0.25)?,
             skin: opts.take("skin", 0.0)?,

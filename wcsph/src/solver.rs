@@ -6,7 +6,7 @@
 //! detection, shifting), `rates` (continuity + delta term, pressure, viscosities, cleaning),
 //! `integrate`, `diagnostics` (blow-up checks).
 
-use crate::options::{DeltaForm, EosChoice, WcsphOptions};
+use crate::options::{DeltaForm, WcsphOptions};
 use nalgebra::SMatrix;
 use sph_core::boundary::{extrapolate_wall_state, WallSlip, WallState};
 use sph_core::diagnostics::{check_state, BlowUpBounds};
@@ -152,11 +152,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         scene.validate()?;
         let h = opts.hdx * scene.dx;
         let kernel = Kernel::<K, D>::new(h);
-        let p_b = scene.background_pressure;
-        let eos = match opts.eos {
-            EosChoice::Tait => EquationOfState::tait(scene.rho0, scene.c0, p_b),
-            EosChoice::Linear => EquationOfState::linear(scene.rho0, scene.c0, p_b),
-        };
+        let eos = EquationOfState::for_scene(scene);
         let radius = kernel.support() * (1.0 + opts.skin);
         let spec = GridSpec::new(
             scene.domain_min,

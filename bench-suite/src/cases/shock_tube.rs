@@ -10,6 +10,7 @@ use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, S
 use crate::metrics::{weighted_mean, ErrorNorms};
 use crate::params::{ParamSpec, Params};
 use anyhow::Result;
+use sph_core::eos::EosKind;
 use sph_core::geometry::lattice_box;
 use sph_core::scene::fluid_from_positions;
 use sph_core::{ParticleSet, Physics, Scene, Solver, Vector};
@@ -111,14 +112,6 @@ impl Case<1> for ShockTube {
         (variant == "isph").then_some("incompressible (no acoustic waves to capture)")
     }
 
-    /// wcsph: the linear EOS of the exact solution.
-    fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
-        match variant {
-            "wcsph" => &[("eos", "linear")],
-            _ => &[],
-        }
-    }
-
     fn setup(&self, params: &Params, resolution: usize) -> Result<Setup<1>> {
         let mach = params.f64_in("mach", 1e-4, 0.1)?;
         anyhow::ensure!(
@@ -146,6 +139,8 @@ impl Case<1> for ShockTube {
             u_ref: exact.u,
             physics: Physics {
                 periodic: [true],
+                // The exact solution is that of the linear EOS.
+                eos: EosKind::Linear,
                 ..Default::default()
             },
             fluid,
