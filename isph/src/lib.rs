@@ -17,7 +17,8 @@
 //!   Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952), the default: one
 //!   matrix product an iteration against BiCGSTAB's two.
 //!
-//! Build a solver with [`new_solver`]; options are listed in [`options::IsphOptions`].
+//! Build a solver with [`new_solver`]; options are declared in [`OPTIONS`] and their values
+//! in effect are [`options::IsphOptions`].
 
 // `!(x > 0.0)` is deliberate: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -27,7 +28,7 @@ pub mod options;
 pub mod ppe;
 pub mod solver;
 
-pub use options::IsphOptions;
+pub use options::{IsphOptions, OPTIONS};
 pub use solver::Isph;
 use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
 

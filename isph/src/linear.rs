@@ -231,31 +231,31 @@ pub enum SolverChoice {
     Cg,
 }
 
-impl std::str::FromStr for SolverChoice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "lu" => Ok(Self::Lu),
-            "cholesky" => Ok(Self::Cholesky),
-            "bicgstab" => Ok(Self::Bicgstab),
-            "cg" => Ok(Self::Cg),
-            _ => Err(format!(
-                "unknown solver '{s}' (known: lu, cholesky, bicgstab, cg)"
-            )),
-        }
-    }
+impl sph_core::options::Choice for SolverChoice {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            "lu",
+            SolverChoice::Lu,
+            "faer sparse LU with partial pivoting",
+        ),
+        (
+            "cholesky",
+            SolverChoice::Cholesky,
+            "faer sparse Cholesky of the symmetrised operator",
+        ),
+        (
+            "bicgstab",
+            SolverChoice::Bicgstab,
+            "Jacobi-preconditioned BiCGSTAB",
+        ),
+        (
+            "cg",
+            SolverChoice::Cg,
+            "Jacobi-preconditioned conjugate gradients",
+        ),
+    ];
 }
-
-impl std::fmt::Display for SolverChoice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Lu => "lu",
-            Self::Cholesky => "cholesky",
-            Self::Bicgstab => "bicgstab",
-            Self::Cg => "cg",
-        })
-    }
-}
+sph_core::choice_str!(SolverChoice);
 
 impl SolverChoice {
     /// A boxed solver of this kind, with the Krylov tolerance and iteration cap.

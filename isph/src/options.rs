@@ -1,7 +1,9 @@
-//! ISPH options (`--opt key=value`), with their defaults.
+//! ISPH options (`--opt key=value`): their declarations ([`OPTIONS`]) and the values in
+//! effect for a run ([`IsphOptions`]).
 
 use crate::linear::SolverChoice;
-use sph_core::{KernelChoice, OptionMap, Scene, SolverError};
+use sph_core::options::Choice;
+use sph_core::{KernelChoice, OptionMap, OptionSpec, Scene, SolverError};
 
 /// The source term of the pressure Poisson equation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -16,27 +18,140 @@ pub enum SourceChoice {
     Blend,
 }
 
-impl std::str::FromStr for SourceChoice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "div" => Ok(Self::Div),
-            "density" => Ok(Self::Density),
-            "blend" => Ok(Self::Blend),
-            _ => Err(format!("unknown source '{s}' (known: div, density, blend)")),
-        }
-    }
+impl Choice for SourceChoice {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            "div",
+            SourceChoice::Div,
+            "velocity divergence of the predicted field (Cummins & Rudman 1999)",
+        ),
+        (
+            "density",
+            SourceChoice::Density,
+            "density invariance (Shao & Lo 2003)",
+        ),
+        (
+            "blend",
+            SourceChoice::Blend,
+            "divergence plus a relaxed density-error term (density_relax)",
+        ),
+    ];
+}
+sph_core::choice_str!(SourceChoice);
+
+/// The declaration of every ISPH option, one place each: name, type and range, default,
+/// help. `bench-suite list --variant isph` prints them; [`IsphOptions::from_map`] takes them.
+pub mod decl {
+    use super::SourceChoice;
+    use crate::linear::SolverChoice;
+    use sph_core::options::{OptionSpec, Range};
+    use sph_core::KernelChoice;
+
+    /// `kernel`.
+    pub const KERNEL: OptionSpec =
+        OptionSpec::choice::<KernelChoice>("kernel", "wendland-c2", "smoothing kernel shape");
+    /// `hdx`.
+    pub const HDX: OptionSpec = OptionSpec::real(
+        "hdx",
+        Range::open(0.5, 4.0),
+        1.5,
+        "smoothing length over particle spacing",
+    );
+    /// `solver`.
+    pub const SOLVER: OptionSpec = OptionSpec::choice::<SolverChoice>(
+        "solver",
+        "cg",
+        "linear solver of the pressure Poisson equation",
+    );
+    /// `tol`.
+    pub const TOL: OptionSpec = OptionSpec::real(
+        "tol",
+        Range::open(0.0, 1.0),
+        1e-8,
+        "relative residual of the Krylov solver",
+    );
+    /// `max_iter`.
+    pub const MAX_ITER: OptionSpec =
+        OptionSpec::int("max_iter", 1, u32::MAX as i64, 2000, "Krylov iteration cap");
+    /// `source`.
+    pub const SOURCE: OptionSpec =
+        OptionSpec::choice::<SourceChoice>("source", "div", "PPE source term");
+    /// `density_relax`.
+    pub const DENSITY_RELAX: OptionSpec = OptionSpec::real(
+        "density_relax",
+        Range::at_least(0.0),
+        0.05,
+        "weight of the density-error term with source=blend (1 is Shao & Lo)",
+    );
+    /// `shifting`.
+    pub const SHIFTING: OptionSpec =
+        OptionSpec::flag("shifting", true, "particle shifting (Lind et al. 2012)");
+    /// `shift_coeff`.
+    pub const SHIFT_COEFF: OptionSpec = OptionSpec::real(
+        "shift_coeff",
+        Range::at_least(0.0),
+        2.0,
+        "shifting coefficient A in dr = -A h U dt grad C",
+    );
+    /// `cfl`.
+    pub const CFL: OptionSpec = OptionSpec::real(
+        "cfl",
+        Range::open_closed(0.0, 2.0),
+        0.25,
+        "advective CFL number: dt = cfl h / U",
+    );
+    /// `grad_correction`.
+    pub const GRAD_CORRECTION: OptionSpec = OptionSpec::flag(
+        "grad_correction",
+        true,
+        "renormalised pressure gradient in the velocity correction",
+    );
+    /// `surface_threshold`.
+    pub const SURFACE_THRESHOLD: OptionSpec = OptionSpec::real(
+        "surface_threshold",
+        Range::open(0.0, 1.0),
+        0.75,
+        "free-surface threshold on div r, as a fraction of the dimension (Lee et al. 2008)",
+    );
+    /// `surface_offset`.
+    pub const SURFACE_OFFSET: OptionSpec = OptionSpec::real(
+        "surface_offset",
+        Range::at_least(0.0),
+        0.5,
+        "distance of the free surface outside its particles, in spacings",
+    );
+    /// `surface_correction`.
+    pub const SURFACE_CORRECTION: OptionSpec = OptionSpec::flag(
+        "surface_correction",
+        true,
+        "first-order Laplacian correction where the free surface cuts the support",
+    );
+    /// `wall_flux`.
+    pub const WALL_FLUX: OptionSpec = OptionSpec::flag(
+        "wall_flux",
+        true,
+        "the normal-velocity part of the wall pressure condition",
+    );
 }
 
-impl std::fmt::Display for SourceChoice {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Div => "div",
-            Self::Density => "density",
-            Self::Blend => "blend",
-        })
-    }
-}
+/// Every ISPH option, in `list` order.
+pub const OPTIONS: &[OptionSpec] = &[
+    decl::KERNEL,
+    decl::HDX,
+    decl::SOLVER,
+    decl::TOL,
+    decl::MAX_ITER,
+    decl::SOURCE,
+    decl::DENSITY_RELAX,
+    decl::SHIFTING,
+    decl::SHIFT_COEFF,
+    decl::CFL,
+    decl::GRAD_CORRECTION,
+    decl::SURFACE_THRESHOLD,
+    decl::SURFACE_OFFSET,
+    decl::SURFACE_CORRECTION,
+    decl::WALL_FLUX,
+];
 
 /// Every ISPH option in effect for a run.
 #[derive(Clone, Debug, PartialEq)]
@@ -78,51 +193,74 @@ pub struct IsphOptions {
 }
 
 impl IsphOptions {
-    /// Takes the ISPH keys from `opts` (defaults from the scene), rejecting unknown keys.
+    /// Takes the ISPH keys from `opts` by their declarations ([`OPTIONS`]), rejecting unknown
+    /// keys and values outside the declared ranges.
     pub fn from_map<const D: usize>(
         opts: &mut OptionMap,
         _scene: &Scene<D>,
     ) -> Result<Self, SolverError> {
+        use decl::*;
         let o = Self {
-            kernel: opts.take("kernel", KernelChoice::WendlandC2)?,
-            hdx: opts.take("hdx", 1.5)?,
-            solver: opts.take("solver", SolverChoice::Cg)?,
-            tol: opts.take("tol", 1e-8)?,
-            max_iter: opts.take("max_iter", 2000u32)?,
-            source: opts.take("source", SourceChoice::Div)?,
-            density_relax: opts.take("density_relax", 0.05)?,
-            shifting: opts.take("shifting", true)?,
-            shift_coeff: opts.take("shift_coeff", 2.0)?,
-            cfl: opts.take("cfl", 0.25)?,
-            grad_correction: opts.take("grad_correction", true)?,
-            surface_threshold: opts.take("surface_threshold", 0.75)?,
-            surface_offset: opts.take("surface_offset", 0.5)?,
-            surface_correction: opts.take("surface_correction", true)?,
-            wall_flux: opts.take("wall_flux", true)?,
+            kernel: opts.choice(&KERNEL)?,
+            hdx: opts.real(&HDX)?,
+            solver: opts.choice(&SOLVER)?,
+            tol: opts.real(&TOL)?,
+            max_iter: u32::try_from(opts.int(&MAX_ITER)?).expect("declared range fits u32"),
+            source: opts.choice(&SOURCE)?,
+            density_relax: opts.real(&DENSITY_RELAX)?,
+            shifting: opts.flag(&SHIFTING)?,
+            shift_coeff: opts.real(&SHIFT_COEFF)?,
+            cfl: opts.real(&CFL)?,
+            grad_correction: opts.flag(&GRAD_CORRECTION)?,
+            surface_threshold: opts.real(&SURFACE_THRESHOLD)?,
+            surface_offset: opts.real(&SURFACE_OFFSET)?,
+            surface_correction: opts.flag(&SURFACE_CORRECTION)?,
+            wall_flux: opts.flag(&WALL_FLUX)?,
         };
         opts.finish()?;
-        let bad = |m: String| Err(SolverError::Option(m));
-        if !(o.hdx > 0.5 && o.hdx < 4.0) {
-            return bad(format!("hdx={} outside (0.5, 4)", o.hdx));
-        }
-        if !(o.tol > 0.0 && o.tol < 1.0) {
-            return bad(format!("tol={} outside (0, 1)", o.tol));
-        }
-        if !(o.cfl > 0.0 && o.cfl <= 2.0) {
-            return bad(format!("cfl={} outside (0, 2]", o.cfl));
-        }
-        if !(o.shift_coeff >= 0.0) || !(o.density_relax >= 0.0) || !(o.surface_offset >= 0.0) {
-            return bad("shift_coeff, density_relax and surface_offset must be >= 0".into());
-        }
-        if !(o.surface_threshold > 0.0 && o.surface_threshold < 1.0) {
-            return bad(format!(
-                "surface_threshold={} outside (0, 1)",
-                o.surface_threshold
-            ));
-        }
-        if o.max_iter == 0 {
-            return bad("max_iter must be >= 1".into());
-        }
         Ok(o)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_core::options::check_declarations;
+
+    #[test]
+    fn declarations_are_consistent_and_all_taken() {
+        check_declarations(OPTIONS).unwrap();
+        let scene = sph_core::samples::taylor_green(8, 100.0);
+        let mut om = OptionMap::default();
+        IsphOptions::from_map(&mut om, &scene).unwrap();
+        let taken: Vec<_> = om.used().keys().map(String::as_str).collect();
+        let mut declared: Vec<_> = OPTIONS.iter().map(|s| s.name).collect();
+        declared.sort_unstable();
+        assert_eq!(taken, declared);
+        assert_eq!(om.used().get("max_iter").unwrap(), "2000");
+        assert_eq!(om.used().get("tol").unwrap(), "0.00000001");
+    }
+
+    #[test]
+    fn bad_values_name_the_option_and_the_allowed_values() {
+        let scene = sph_core::samples::taylor_green(8, 100.0);
+        for (item, allowed) in [
+            ("tol=0", "real in (0, 1)"),
+            ("max_iter=0", "integer in [1, 4294967295]"),
+            ("surface_threshold=1", "real in (0, 1)"),
+            ("solver=gmres", "lu|cholesky|bicgstab|cg"),
+            ("source=x", "div|density|blend"),
+            ("wall_flux=2", "on|off"),
+        ] {
+            let mut om = OptionMap::parse(&[item.to_string()]).unwrap();
+            let e = IsphOptions::from_map(&mut om, &scene)
+                .unwrap_err()
+                .to_string();
+            let (key, value) = item.split_once('=').unwrap();
+            assert!(
+                e.contains(key) && e.contains(value) && e.contains(allowed),
+                "{item}: {e}"
+            );
+        }
     }
 }

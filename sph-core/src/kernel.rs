@@ -7,8 +7,6 @@
 
 use nalgebra::SVector;
 use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::str::FromStr;
 
 /// The shape of a smoothing kernel as a function of `q = r / h`.
 pub trait KernelShape: Copy + Send + Sync + Default + 'static {
@@ -377,22 +375,36 @@ pub enum KernelChoice {
     WendlandC4,
 }
 
-impl KernelChoice {
-    /// All shapes, for listings.
-    pub const ALL: [KernelChoice; 4] = [
-        KernelChoice::CubicSpline,
-        KernelChoice::QuinticSpline,
-        KernelChoice::WendlandC2,
-        KernelChoice::WendlandC4,
+impl crate::options::Choice for KernelChoice {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            CubicSpline::NAME,
+            KernelChoice::CubicSpline,
+            "cubic B-spline (M4), support 2h",
+        ),
+        (
+            QuinticSpline::NAME,
+            KernelChoice::QuinticSpline,
+            "quintic B-spline (M6), support 3h",
+        ),
+        (
+            WendlandC2::NAME,
+            KernelChoice::WendlandC2,
+            "Wendland C2, support 2h",
+        ),
+        (
+            WendlandC4::NAME,
+            KernelChoice::WendlandC4,
+            "Wendland C4, support 2h",
+        ),
     ];
+}
+crate::choice_str!(KernelChoice);
+
+impl KernelChoice {
     /// Command-line name.
     pub fn name(self) -> &'static str {
-        match self {
-            KernelChoice::CubicSpline => CubicSpline::NAME,
-            KernelChoice::QuinticSpline => QuinticSpline::NAME,
-            KernelChoice::WendlandC2 => WendlandC2::NAME,
-            KernelChoice::WendlandC4 => WendlandC4::NAME,
-        }
+        crate::options::Choice::name(self)
     }
     /// Support radius in units of h.
     pub fn support(self) -> f64 {
@@ -402,25 +414,6 @@ impl KernelChoice {
             KernelChoice::WendlandC2 => WendlandC2::SUPPORT,
             KernelChoice::WendlandC4 => WendlandC4::SUPPORT,
         }
-    }
-}
-
-impl fmt::Display for KernelChoice {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for KernelChoice {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        KernelChoice::ALL
-            .into_iter()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<_> = KernelChoice::ALL.iter().map(|k| k.name()).collect();
-                format!("unknown kernel '{s}' (known: {})", names.join(", "))
-            })
     }
 }
 
@@ -564,8 +557,10 @@ mod tests {
 
     #[test]
     fn kernel_choice_parses_names() {
-        for k in KernelChoice::ALL {
-            assert_eq!(k.name().parse::<KernelChoice>().unwrap(), k);
+        use crate::options::Choice;
+        for &(name, k, _) in KernelChoice::VALUES {
+            assert_eq!(k.name(), name);
+            assert_eq!(name.parse::<KernelChoice>().unwrap(), k);
         }
         assert!("gaussian".parse::<KernelChoice>().is_err());
         let s = with_kernel!(KernelChoice::QuinticSpline, K => K::SUPPORT);

@@ -14,7 +14,8 @@
 //! | [`time`] | time-step limits and integrators |
 //! | [`diagnostics`] | energies, momenta, blow-up detection |
 //! | [`io`] | CSV, VTK (.vtp), checkpoints |
-//! | [`solver`] | the `Solver` trait, options, timings |
+//! | [`options`] | method options declared once (`OptionSpec`, `Choice`) and the `--opt` map |
+//! | [`solver`] | the `Solver` trait, errors, timings |
 
 // `!(x > 0.0)` is deliberate throughout: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -27,6 +28,7 @@ pub mod io;
 pub mod kernel;
 pub mod neighbours;
 pub mod operators;
+pub mod options;
 pub mod particles;
 pub mod samples;
 pub mod scene;
@@ -35,6 +37,7 @@ pub mod time;
 
 pub use kernel::{Kernel, KernelChoice, KernelShape};
 pub use neighbours::{CellList, GridSpec};
+pub use options::{Choice, OptionMap, OptionSpec};
 pub use particles::{ParticleKind, ParticleSet, Vector};
 pub use scene::{Physics, Scene};
-pub use solver::{Fields, OptionMap, Solver, SolverError, StepInfo, Timings};
+pub use solver::{Fields, Solver, SolverError, StepInfo, Timings};

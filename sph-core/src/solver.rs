@@ -1,13 +1,13 @@
 //! The one interface every method implements, its errors, per-pass timings and the
-//! `--opt key=value` option map.
+//! re-export of the `--opt key=value` option map (declared in [`crate::options`]).
 
 use crate::diagnostics::BlowUp;
 use crate::io::{Checkpoint, IoError};
 use crate::neighbours::GridError;
+/// The option map lives in [`crate::options`]; this path is kept for its users.
+pub use crate::options::OptionMap;
 use crate::particles::ParticleSet;
 use crate::scene::{Scene, SceneError};
-use std::collections::BTreeMap;
-use std::str::FromStr;
 use std::time::Instant;
 use thiserror::Error;
 
@@ -103,83 +103,6 @@ pub struct Fields<'a, const D: usize> {
     pub walls: &'a ParticleSet<D>,
 }
 
-/// `--opt key=value` pairs; a method takes the keys it knows and [`finish`](Self::finish)
-/// rejects the rest, so that a misspelt option is an error, not silently ignored.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct OptionMap {
-    given: BTreeMap<String, String>,
-    used: BTreeMap<String, String>,
-}
-
-impl OptionMap {
-    /// From `key=value` pairs.
-    pub fn new<I: IntoIterator<Item = (String, String)>>(pairs: I) -> Self {
-        Self {
-            given: pairs.into_iter().collect(),
-            used: BTreeMap::new(),
-        }
-    }
-    /// Parses `key=value` strings.
-    pub fn parse(items: &[String]) -> Result<Self, SolverError> {
-        let mut pairs = Vec::new();
-        for it in items {
-            let (k, v) = it
-                .split_once('=')
-                .ok_or_else(|| SolverError::Option(format!("'{it}' is not key=value")))?;
-            pairs.push((k.trim().to_string(), v.trim().to_string()));
-        }
-        Ok(Self::new(pairs))
-    }
-    /// Whether the user gave `key`.
-    pub fn has(&self, key: &str) -> bool {
-        self.given.contains_key(key)
-    }
-    /// Sets a default for `key` when the user did not give one (per-case defaults).
-    pub fn default_for(&mut self, key: &str, value: &str) {
-        self.given
-            .entry(key.to_string())
-            .or_insert_with(|| value.to_string());
-    }
-    /// Takes `key` parsed as `T`, or `default`; records the value used.
-    pub fn take<T: FromStr + ToString>(&mut self, key: &str, default: T) -> Result<T, SolverError>
-    where
-        T::Err: std::fmt::Display,
-    {
-        let v = match self.given.remove(key) {
-            Some(s) => {
-                let s = match s.as_str() {
-                    "on" | "yes" | "true" if std::any::type_name::<T>() == "bool" => {
-                        "true".to_string()
-                    }
-                    "off" | "no" | "false" if std::any::type_name::<T>() == "bool" => {
-                        "false".to_string()
-                    }
-                    _ => s,
-                };
-                s.parse::<T>()
-                    .map_err(|e| SolverError::Option(format!("{key}={s}: {e}")))?
-            }
-            None => default,
-        };
-        self.used.insert(key.to_string(), v.to_string());
-        Ok(v)
-    }
-    /// Errors on any key not taken.
-    pub fn finish(&self) -> Result<(), SolverError> {
-        if let Some((k, v)) = self.given.iter().next() {
-            return Err(SolverError::Option(format!(
-                "unknown option '{k}={v}' (known: {})",
-                self.used.keys().cloned().collect::<Vec<_>>().join(", ")
-            )));
-        }
-        Ok(())
-    }
-    /// The options in effect (given or default), for the run summary.
-    pub fn used(&self) -> &BTreeMap<String, String> {
-        &self.used
-    }
-}
-
 /// A particle method on a scene.
 pub trait Solver<const D: usize> {
     /// Builds the solver from a scene and options.
@@ -233,22 +156,6 @@ pub struct Probe<const D: usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn options_take_defaults_and_reject_unknown() {
-        let mut o = OptionMap::parse(&["alpha=0.05".into(), "shifting=on".into()]).unwrap();
-        assert_eq!(o.take("alpha", 0.02).unwrap(), 0.05);
-        assert!(o.take("shifting", false).unwrap());
-        assert_eq!(o.take("delta", 0.1).unwrap(), 0.1);
-        o.finish().unwrap();
-        assert_eq!(o.used().get("delta").unwrap(), "0.1");
-        let mut o2 = OptionMap::parse(&["kernal=x".into()]).unwrap();
-        let _ = o2.take("kernel", 1.0);
-        assert!(o2.finish().unwrap_err().to_string().contains("kernal"));
-        assert!(OptionMap::parse(&["novalue".into()]).is_err());
-        let mut o3 = OptionMap::parse(&["alpha=abc".into()]).unwrap();
-        assert!(o3.take("alpha", 0.1).is_err());
-    }
 
     #[test]
     fn timings_accumulate() {

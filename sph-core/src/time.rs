@@ -11,8 +11,6 @@
 use crate::diagnostics::BlowUp;
 use crate::io::Checkpoint;
 use serde::{Deserialize, Serialize};
-use std::fmt;
-use std::str::FromStr;
 
 /// A step shorter than this fraction of the first step is a collapse (a blow-up).
 pub const COLLAPSE_FRACTION: f64 = 1e-6;
@@ -201,11 +199,7 @@ impl Integrator {
 
     /// Command-line name.
     pub fn name(self) -> &'static str {
-        match self {
-            Integrator::Pec => "pec",
-            Integrator::PredictorCorrector => "predictor-corrector",
-            Integrator::Rk2 => "rk2",
-        }
+        crate::options::Choice::name(self)
     }
 
     /// Advances `sys` from `t` by `dt`. On entry the rates must have been evaluated (on the
@@ -246,25 +240,32 @@ impl Integrator {
     }
 }
 
-impl fmt::Display for Integrator {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
+impl crate::options::Choice for Integrator {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            "pec",
+            Integrator::Pec,
+            "predict-evaluate-correct, one rate evaluation per step",
+        ),
+        (
+            "predictor-corrector",
+            Integrator::PredictorCorrector,
+            "midpoint predictor-corrector, two evaluations",
+        ),
+        (
+            "pc",
+            Integrator::PredictorCorrector,
+            "same as predictor-corrector",
+        ),
+        (
+            "rk2",
+            Integrator::Rk2,
+            "Heun's method (RK2), two evaluations",
+        ),
+        ("heun", Integrator::Rk2, "same as rk2"),
+    ];
 }
-
-impl FromStr for Integrator {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "pec" => Ok(Integrator::Pec),
-            "predictor-corrector" | "pc" => Ok(Integrator::PredictorCorrector),
-            "rk2" | "heun" => Ok(Integrator::Rk2),
-            _ => Err(format!(
-                "unknown integrator '{s}' (known: pec, predictor-corrector, rk2)"
-            )),
-        }
-    }
-}
+crate::choice_str!(Integrator);
 
 #[cfg(test)]
 mod tests {

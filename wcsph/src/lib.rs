@@ -9,7 +9,8 @@
 //!   free-surface treatment (Marrone et al. 2010 detection).
 //! - Velocity-divergence cleaning (Tricco & Price 2012).
 //!
-//! Build a solver with [`new_solver`]; options are listed in [`options::WcsphOptions`].
+//! Build a solver with [`new_solver`]; options are declared in [`OPTIONS`] and their values
+//! in effect are [`options::WcsphOptions`].
 
 // `!(x > 0.0)` is deliberate: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -17,7 +18,7 @@
 pub mod options;
 pub mod solver;
 
-pub use options::WcsphOptions;
+pub use options::{WcsphOptions, OPTIONS};
 pub use solver::Wcsph;
 use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
 

@@ -1,8 +1,10 @@
-//! WCSPH options (`--opt key=value`), with their defaults. The equation of state is not an
-//! option: the scene declares it (`Physics::eos`).
+//! WCSPH options (`--opt key=value`): their declarations ([`OPTIONS`]) and the values in
+//! effect for a run ([`WcsphOptions`]). The equation of state is not an option: the scene
+//! declares it (`Physics::eos`).
 
+use sph_core::options::Choice;
 use sph_core::time::Integrator;
-use sph_core::{KernelChoice, OptionMap, Scene, SolverError};
+use sph_core::{KernelChoice, OptionMap, OptionSpec, Scene, SolverError};
 
 /// Which diffusive term in the continuity equation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -15,27 +17,158 @@ pub enum DeltaForm {
     Molteni,
 }
 
-impl std::str::FromStr for DeltaForm {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "antuono" => Ok(Self::Antuono),
-            "molteni" => Ok(Self::Molteni),
-            _ => Err(format!(
-                "unknown delta_form '{s}' (known: antuono, molteni)"
-            )),
-        }
-    }
+impl Choice for DeltaForm {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            "antuono",
+            DeltaForm::Antuono,
+            "Antuono et al. 2010, with renormalised density gradients (gravity, free surface)",
+        ),
+        (
+            "molteni",
+            DeltaForm::Molteni,
+            "Molteni & Colagrossi 2009, the plain difference term",
+        ),
+    ];
+}
+sph_core::choice_str!(DeltaForm);
+
+/// The declaration of every WCSPH option, one place each: name, type and range, default,
+/// help. `bench-suite list --variant wcsph` prints them; [`WcsphOptions::from_map`] takes
+/// them.
+pub mod decl {
+    use super::DeltaForm;
+    use sph_core::options::{OptionSpec, Range};
+    use sph_core::time::Integrator;
+    use sph_core::KernelChoice;
+
+    /// `kernel`.
+    pub const KERNEL: OptionSpec =
+        OptionSpec::choice::<KernelChoice>("kernel", "wendland-c2", "smoothing kernel shape");
+    /// `hdx`.
+    pub const HDX: OptionSpec = OptionSpec::real(
+        "hdx",
+        Range::open(0.5, 4.0),
+        1.5,
+        "smoothing length over particle spacing",
+    );
+    /// `delta`.
+    pub const DELTA: OptionSpec = OptionSpec::real(
+        "delta",
+        Range::at_least(0.0),
+        0.1,
+        "delta-SPH diffusion coefficient, 0 to switch off",
+    );
+    /// `delta_form`.
+    pub const DELTA_FORM: OptionSpec = OptionSpec::choice_from_scene::<DeltaForm>(
+        "delta_form",
+        "antuono with gravity or a free surface, else molteni",
+        "form of the diffusive term",
+    );
+    /// `alpha`.
+    pub const ALPHA: OptionSpec = OptionSpec::real_from_scene(
+        "alpha",
+        Range::at_least(0.0),
+        "0 when the scene is viscous, else 0.02",
+        "Monaghan artificial viscosity alpha, 0 to switch off",
+    );
+    /// `shifting`.
+    pub const SHIFTING: OptionSpec = OptionSpec::flag("shifting", false, "particle shifting");
+    /// `shift_coeff`.
+    pub const SHIFT_COEFF: OptionSpec = OptionSpec::real(
+        "shift_coeff",
+        Range::at_least(0.0),
+        4.0,
+        "shifting strength: displacement coeff h U dt |grad C| per step (Sun et al. 2017: 4)",
+    );
+    /// `shift_correct`.
+    pub const SHIFT_CORRECT: OptionSpec = OptionSpec::flag(
+        "shift_correct",
+        false,
+        "correct velocity and density for the shift by a Taylor step",
+    );
+    /// `div_correction`.
+    pub const DIV_CORRECTION: OptionSpec = OptionSpec::flag(
+        "div_correction",
+        false,
+        "renormalised velocity divergence in the continuity equation",
+    );
+    /// `tvf`.
+    pub const TVF: OptionSpec = OptionSpec::flag(
+        "tvf",
+        false,
+        "transport-velocity formulation (Adami et al. 2013), for internal flows",
+    );
+    /// `tvf_pb`.
+    pub const TVF_PB: OptionSpec = OptionSpec::real_from_scene(
+        "tvf_pb",
+        Range::ANY,
+        "rho0 c0^2",
+        "background pressure of the transport velocity",
+    );
+    /// `cleaning`.
+    pub const CLEANING: OptionSpec = OptionSpec::flag(
+        "cleaning",
+        false,
+        "velocity-divergence cleaning (Tricco & Price 2012)",
+    );
+    /// `cleaning_sigma`.
+    pub const CLEANING_SIGMA: OptionSpec =
+        OptionSpec::real("cleaning_sigma", Range::ANY, 1.0, "cleaning damping sigma");
+    /// `integrator`.
+    pub const INTEGRATOR: OptionSpec =
+        OptionSpec::choice::<Integrator>("integrator", "pec", "time integrator");
+    /// `cfl`.
+    pub const CFL: OptionSpec = OptionSpec::real(
+        "cfl",
+        Range::open_closed(0.0, 1.0),
+        0.25,
+        "acoustic CFL number",
+    );
+    /// `skin`.
+    pub const SKIN: OptionSpec = OptionSpec::real(
+        "skin",
+        Range::closed_open(0.0, 1.0),
+        0.0,
+        "Verlet skin in units of the kernel support, 0 to rebuild every evaluation",
+    );
+    /// `max_density_deviation`.
+    pub const MAX_DENSITY_DEVIATION: OptionSpec = OptionSpec::real(
+        "max_density_deviation",
+        Range::ANY,
+        0.3,
+        "largest |rho - rho0| / rho0 before the run is declared blown up",
+    );
+    /// `max_speed_ratio`.
+    pub const MAX_SPEED_RATIO: OptionSpec = OptionSpec::real(
+        "max_speed_ratio",
+        Range::ANY,
+        50.0,
+        "largest speed over the scene's reference speed before the run is declared diverged",
+    );
 }
 
-impl std::fmt::Display for DeltaForm {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Antuono => "antuono",
-            Self::Molteni => "molteni",
-        })
-    }
-}
+/// Every WCSPH option, in `list` order.
+pub const OPTIONS: &[OptionSpec] = &[
+    decl::KERNEL,
+    decl::HDX,
+    decl::DELTA,
+    decl::DELTA_FORM,
+    decl::ALPHA,
+    decl::SHIFTING,
+    decl::SHIFT_COEFF,
+    decl::SHIFT_CORRECT,
+    decl::DIV_CORRECTION,
+    decl::TVF,
+    decl::TVF_PB,
+    decl::CLEANING,
+    decl::CLEANING_SIGMA,
+    decl::INTEGRATOR,
+    decl::CFL,
+    decl::SKIN,
+    decl::MAX_DENSITY_DEVIATION,
+    decl::MAX_SPEED_RATIO,
+];
 
 /// Every WCSPH option in effect for a run.
 #[derive(Clone, Debug, PartialEq)]
@@ -84,54 +217,42 @@ pub struct WcsphOptions {
 }
 
 impl WcsphOptions {
-    /// Takes the WCSPH keys from `opts` (defaults depend on the scene: no artificial
-    /// viscosity when the scene is viscous), rejecting unknown keys.
+    /// Takes the WCSPH keys from `opts` by their declarations ([`OPTIONS`]; defaults that
+    /// depend on the scene are computed here), rejecting unknown keys and values outside
+    /// the declared ranges; then the checks across options.
     pub fn from_map<const D: usize>(
         opts: &mut OptionMap,
         scene: &Scene<D>,
     ) -> Result<Self, SolverError> {
+        use decl::*;
         let viscous = scene.physics.viscosity.is_some_and(|nu| nu > 0.0);
+        let delta_form = if scene.physics.gravity.is_some() || scene.physics.free_surface {
+            DeltaForm::Antuono
+        } else {
+            DeltaForm::Molteni
+        };
         let o = Self {
-            kernel: opts.take("kernel", KernelChoice::WendlandC2)?,
-            hdx: opts.take("hdx", 1.5)?,
-            delta: opts.take("delta", 0.1)?,
-            delta_form: opts.take(
-                "delta_form",
-                if scene.physics.gravity.is_some() || scene.physics.free_surface {
-                    DeltaForm::Antuono
-                } else {
-                    DeltaForm::Molteni
-                },
-            )?,
-            alpha: opts.take("alpha", if viscous { 0.0 } else { 0.02 })?,
-            shifting: opts.take("shifting", false)?,
-            shift_coeff: opts.take("shift_coeff", 4.0)?,
-            shift_correct: opts.take("shift_correct", false)?,
-            div_correction: opts.take("div_correction", false)?,
-            tvf: opts.take("tvf", false)?,
-            tvf_pb: opts.take("tvf_pb", scene.rho0 * scene.c0 * scene.c0)?,
-            cleaning: opts.take("cleaning", false)?,
-            cleaning_sigma: opts.take("cleaning_sigma", 1.0)?,
-            integrator: opts.take("integrator", Integrator::Pec)?,
-            cfl: opts.take("cfl", 0.25)?,
-            skin: opts.take("skin", 0.0)?,
-            max_density_deviation: opts.take("max_density_deviation", 0.3)?,
-            max_speed_ratio: opts.take("max_speed_ratio", 50.0)?,
+            kernel: opts.choice(&KERNEL)?,
+            hdx: opts.real(&HDX)?,
+            delta: opts.real(&DELTA)?,
+            delta_form: opts.choice_or(&DELTA_FORM, delta_form)?,
+            alpha: opts.real_or(&ALPHA, if viscous { 0.0 } else { 0.02 })?,
+            shifting: opts.flag(&SHIFTING)?,
+            shift_coeff: opts.real(&SHIFT_COEFF)?,
+            shift_correct: opts.flag(&SHIFT_CORRECT)?,
+            div_correction: opts.flag(&DIV_CORRECTION)?,
+            tvf: opts.flag(&TVF)?,
+            tvf_pb: opts.real_or(&TVF_PB, scene.rho0 * scene.c0 * scene.c0)?,
+            cleaning: opts.flag(&CLEANING)?,
+            cleaning_sigma: opts.real(&CLEANING_SIGMA)?,
+            integrator: opts.choice(&INTEGRATOR)?,
+            cfl: opts.real(&CFL)?,
+            skin: opts.real(&SKIN)?,
+            max_density_deviation: opts.real(&MAX_DENSITY_DEVIATION)?,
+            max_speed_ratio: opts.real(&MAX_SPEED_RATIO)?,
         };
         opts.finish()?;
         let bad = |m: String| Err(SolverError::Option(m));
-        if !(o.hdx > 0.5 && o.hdx < 4.0) {
-            return bad(format!("hdx={} outside (0.5, 4)", o.hdx));
-        }
-        if !(o.delta >= 0.0) || !(o.alpha >= 0.0) || !(o.shift_coeff >= 0.0) {
-            return bad("delta, alpha and shift_coeff must be >= 0".into());
-        }
-        if !(o.cfl > 0.0 && o.cfl <= 1.0) {
-            return bad(format!("cfl={} outside (0, 1]", o.cfl));
-        }
-        if !(o.skin >= 0.0 && o.skin < 1.0) {
-            return bad(format!("skin={} outside [0, 1)", o.skin));
-        }
         if o.tvf && scene.physics.free_surface {
             return Err(SolverError::Unsupported(
                 "tvf (transport velocity) is for flows without a free surface; use shifting=on"
@@ -144,5 +265,52 @@ impl WcsphOptions {
             );
         }
         Ok(o)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sph_core::options::check_declarations;
+
+    #[test]
+    fn declarations_are_consistent_and_all_taken() {
+        check_declarations(OPTIONS).unwrap();
+        let scene = sph_core::samples::taylor_green(8, 100.0);
+        let mut om = OptionMap::default();
+        WcsphOptions::from_map(&mut om, &scene).unwrap();
+        let taken: Vec<_> = om.used().keys().map(String::as_str).collect();
+        let mut declared: Vec<_> = OPTIONS.iter().map(|s| s.name).collect();
+        declared.sort_unstable();
+        assert_eq!(taken, declared);
+    }
+
+    #[test]
+    fn bad_values_name_the_option_and_the_allowed_values() {
+        let scene = sph_core::samples::taylor_green(8, 100.0);
+        for (item, allowed) in [
+            ("hdx=5", "real in (0.5, 4)"),
+            ("cfl=0", "real in (0, 1]"),
+            ("skin=1", "real in [0, 1)"),
+            ("alpha=-0.1", "real >= 0"),
+            (
+                "kernel=gauss",
+                "cubic-spline|quintic-spline|wendland-c2|wendland-c4",
+            ),
+            ("delta_form=x", "antuono|molteni"),
+            ("integrator=euler", "pec|predictor-corrector|pc|rk2|heun"),
+            ("shifting=maybe", "on|off"),
+            ("eos=linear", "unknown option"),
+        ] {
+            let mut om = OptionMap::parse(&[item.to_string()]).unwrap();
+            let e = WcsphOptions::from_map(&mut om, &scene)
+                .unwrap_err()
+                .to_string();
+            let (key, value) = item.split_once('=').unwrap();
+            assert!(
+                e.contains(key) && e.contains(value) && e.contains(allowed),
+                "{item}: {e}"
+            );
+        }
     }
 }

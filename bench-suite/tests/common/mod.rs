@@ -9,7 +9,7 @@ use sph_core::diagnostics::BlowUp;
 use sph_core::io::Checkpoint;
 use sph_core::kernel::{Kernel, WendlandC2};
 use sph_core::solver::{Fields, Probe, StepInfo, Timings};
-use sph_core::{OptionMap, ParticleSet, Scene, Solver, SolverError, Vector};
+use sph_core::{OptionMap, OptionSpec, ParticleSet, Scene, Solver, SolverError, Vector};
 
 /// Moves the fluid to time `t` from its initial state.
 pub type Motion = fn(initial: &ParticleSet<2>, fluid: &mut ParticleSet<2>, t: f64);
@@ -33,6 +33,11 @@ pub struct Scripted {
     timings: Timings,
 }
 
+/// `steps`: how many steps the scripted run takes to its end time.
+const STEPS: OptionSpec = OptionSpec::int("steps", 1, 1 << 30, 50, "steps to the end time");
+/// `fail_at`: the step that fails (-1: none).
+const FAIL_AT: OptionSpec = OptionSpec::int("fail_at", -1, i64::MAX, -1, "step that fails");
+
 impl Scripted {
     /// The solver for a scene, boxed as the runner wants it.
     pub fn boxed(
@@ -40,8 +45,8 @@ impl Scripted {
         options: &mut OptionMap,
         motion: Motion,
     ) -> anyhow::Result<Box<dyn Solver<2> + Send>> {
-        let steps: u32 = options.take("steps", 50)?;
-        let fail: i64 = options.take("fail_at", -1)?;
+        let steps = options.int(&STEPS)?;
+        let fail = options.int(&FAIL_AT)?;
         Ok(Box::new(Self {
             initial: scene.fluid.clone(),
             fluid: scene.fluid.clone(),
@@ -51,7 +56,7 @@ impl Scripted {
             t_end: scene.t_end,
             steps: 0,
             // Not a divisor of t_end: the solver shortens its last step.
-            dt: scene.t_end / (f64::from(steps) - 0.5),
+            dt: scene.t_end / (steps as f64 - 0.5),
             fail_at: u64::try_from(fail).ok(),
             kernel: Kernel::new(1.3 * scene.dx),
             timings: Timings::default(),
