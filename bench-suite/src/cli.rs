@@ -24,14 +24,22 @@ pub struct Cli {
 /// The commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Cases, variants and studies, one line each.
-    List,
+    /// Cases, variants and studies, one line each; with `--variant`, that variant's options.
+    List(ListArgs),
     /// Runs one case with one variant at one resolution.
     Run(RunArgs),
     /// Runs a study (built-in name or TOML file): results.csv, plots, REPORT.md, index.html.
     Study(StudyArgs),
     /// The variant and resolution that reach a target error in the least time.
     Recommend(RecommendArgs),
+}
+
+/// Arguments of `bench-suite list`.
+#[derive(Debug, Args)]
+pub struct ListArgs {
+    /// Print the option table of this variant (name, type and range, default, help).
+    #[arg(long)]
+    pub variant: Option<String>,
 }
 
 /// Arguments of `bench-suite study`.
@@ -235,9 +243,15 @@ fn study_command(name: &str, out: Option<PathBuf>, quiet: bool) -> Result<ExitCo
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
-        Some(Command::List) => {
+        Some(Command::List(ListArgs { variant: None })) => {
             print!("{}", list_text());
             Ok(ExitCode::SUCCESS)
+        }
+        Some(Command::List(ListArgs { variant: Some(v) })) => {
+            crate::variants::options_text(v).map(|t| {
+                print!("{t}");
+                ExitCode::SUCCESS
+            })
         }
         Some(Command::Run(args)) => run_command(args),
         Some(Command::Study(args)) => study_command(&args.study, args.out.clone(), args.quiet),

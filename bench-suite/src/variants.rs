@@ -1,10 +1,10 @@
 //! The methods a run can use (`--variant`): their names, one line each, and their constructors.
 
 use anyhow::{bail, Result};
-use sph_core::{OptionMap, Scene, Solver};
+use sph_core::{OptionMap, OptionSpec, Scene, Solver};
 
 /// One method of the comparison.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug)]
 pub struct VariantInfo {
     /// The `--variant` name.
     pub name: &'static str,
@@ -12,6 +12,8 @@ pub struct VariantInfo {
     pub summary: &'static str,
     /// Whether its crate provides a solver yet.
     pub implemented: bool,
+    /// Its `--opt` options, as the method crate declares them.
+    pub options: &'static [OptionSpec],
 }
 
 /// Every variant, in `list` order.
@@ -20,21 +22,25 @@ pub const VARIANTS: &[VariantInfo] = &[
         name: "wcsph",
         summary: "weakly compressible SPH (Monaghan 1994), Tait EOS, explicit time stepping",
         implemented: true,
+        options: wcsph::OPTIONS,
     },
     VariantInfo {
         name: "isph",
         summary: "incompressible SPH, pressure Poisson equation (Cummins & Rudman 1999)",
         implemented: true,
+        options: isph::OPTIONS,
     },
     VariantInfo {
         name: "sph-ale",
         summary: "SPH-ALE with Riemann fluxes (Vila 1999)",
         implemented: false,
+        options: &[],
     },
     VariantInfo {
         name: "fvpm",
         summary: "finite volume particle method (Hietel, Steiner & Struckmeier 2000)",
         implemented: false,
+        options: &[],
     },
 ];
 
@@ -44,6 +50,19 @@ pub fn find(name: &str) -> Result<&'static VariantInfo> {
         let known: Vec<_> = VARIANTS.iter().map(|v| v.name).collect();
         anyhow::anyhow!("unknown variant '{name}' (known: {})", known.join(", "))
     })
+}
+
+/// The option table of a variant (`bench-suite list --variant v`): name, type and range,
+/// default and help of each `--opt`, from the method's declarations.
+pub fn options_text(name: &str) -> Result<String> {
+    let v = find(name)?;
+    let mut s = format!("options of {} (--opt key=value):\n", v.name);
+    if v.options.is_empty() {
+        s.push_str(&format!("  none ({} is not implemented yet)\n", v.name));
+    } else {
+        s.push_str(&sph_core::options::options_table(v.options));
+    }
+    Ok(s)
 }
 
 /// Checks that a variant exists and has a solver, before any work is done.
@@ -102,5 +121,29 @@ mod tests {
         );
         let e = find("sph").unwrap_err().to_string();
         assert!(e.contains("known: wcsph, isph, sph-ale, fvpm"), "{e}");
+    }
+
+    #[test]
+    fn the_option_table_shows_every_declared_option() {
+        for v in VARIANTS {
+            sph_core::options::check_declarations(v.options).unwrap();
+            let t = options_text(v.name).unwrap();
+            for o in v.options {
+                let row = t
+                    .lines()
+                    .find(|l| l.split_whitespace().next() == Some(o.name))
+                    .unwrap_or_else(|| panic!("{}: no row for {}:\n{t}", v.name, o.name));
+                assert!(
+                    row.contains(&o.kind.allowed())
+                        && row.contains(&o.default.to_string())
+                        && row.contains(o.help),
+                    "{row}"
+                );
+            }
+        }
+        let t = options_text("wcsph").unwrap();
+        assert_eq!(t.lines().count(), 2 + wcsph::OPTIONS.len(), "{t}");
+        assert!(t.contains("0 when the scene is viscous, else 0.02"), "{t}");
+        assert!(!t.contains("eos"), "{t}");
     }
 }
