@@ -23,7 +23,8 @@
 //! shared with other methods (Morris Laplacian, shifting, gradients, free-surface detection,
 //! wall normals) are in `sph_core::terms`.
 //!
-//! Build a solver with [`new_solver`]; options are listed in [`options::IsphOptions`].
+//! Build a solver with [`new_solver`]; options are declared in [`OPTIONS`] and their values
+//! in effect are [`options::IsphOptions`].
 
 // `!(x > 0.0)` is deliberate: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -42,7 +43,7 @@ pub mod walls;
 mod tests;
 
 pub use method::{Isph, IsphSolver};
-pub use options::IsphOptions;
+pub use options::{IsphOptions, OPTIONS};
 use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
 
 /// Builds an ISPH solver for a scene from `--opt` options (the kernel shape is chosen at run

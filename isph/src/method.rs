@@ -18,7 +18,6 @@ use crate::options::IsphOptions;
 use crate::ppe::Role;
 use crate::sources::lattice_kernel_sum;
 use sph_core::boundary::WallState;
-use sph_core::eos::EquationOfState;
 use sph_core::frame::{Advance, AfterStep, Frame, FrameConfig, Framed, FromOptions, Method};
 use sph_core::io::Checkpoint;
 use sph_core::particles::PermuteScratch;
@@ -30,6 +29,11 @@ use sph_core::{KernelShape, OptionMap, Scene, SolverError, Vector};
 /// Smallest eigenvalue of the gradient moment matrix for which the renormalised gradient is
 /// used (1 in a full support, 1/2 at a flat surface, 1/4 in a square corner).
 pub(crate) const MIN_MOMENT_EIGENVALUE: f64 = 0.15;
+
+/// The density bound of the blow-up check: ISPH holds every particle at rho0 (it is
+/// incompressible by projection; compression shows in the kernel sum, not in the density), so
+/// any deviation beyond round-off is a corrupted state.
+pub(crate) const DENSITY_INVARIANT: f64 = 1e-12;
 
 /// The free-surface indicator of each particle (position divergence and normal).
 pub(crate) type Surface<const D: usize> = SurfaceIndicator<D>;
@@ -94,12 +98,10 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let config = FrameConfig {
             hdx: opts.hdx,
             skin: 0.0,
-            max_density_deviation: f64::INFINITY,
-            max_speed_ratio: f64::INFINITY,
+            max_density_deviation: DENSITY_INVARIANT,
+            max_speed_ratio: opts.max_speed_ratio,
         };
-        // Only the wall extrapolation reads the EOS (for the density it needs).
-        let eos = EquationOfState::linear(scene.rho0, scene.c0.max(1e-12), 0.0);
-        let mut frame = Frame::<K, D>::new(scene, eos, config)?;
+        let mut frame = Frame::<K, D>::new(scene, config)?;
         // Incompressible: every particle keeps rho0 and the volume the scene gave it.
         let fluid = &mut frame.fluid;
         for i in 0..fluid.len() {

@@ -23,11 +23,28 @@ use crate::geometry::WALL_NORMAL;
 use crate::io::Checkpoint;
 use crate::kernel::{Kernel, KernelShape};
 use crate::neighbours::{CellList, GridSpec, SkinTracker};
+use crate::options::{OptionSpec, Range};
 use crate::particles::{ParticleSet, PermuteScratch, Vector};
 use crate::scene::{Scene, SceneError};
 use crate::solver::{Fields, OptionMap, Probe, Solver, SolverError, StepInfo, Timings};
 use crate::time::RunClock;
 use std::time::Instant;
+
+/// `max_density_deviation`, declared once for the methods whose density varies.
+pub const MAX_DENSITY_DEVIATION: OptionSpec = OptionSpec::real(
+    "max_density_deviation",
+    Range::above(0.0),
+    0.3,
+    "largest |rho - rho0| / rho0 before the run is declared blown up",
+);
+
+/// `max_speed_ratio`, declared once for every method.
+pub const MAX_SPEED_RATIO: OptionSpec = OptionSpec::real(
+    "max_speed_ratio",
+    Range::above(0.0),
+    50.0,
+    "largest speed over the scene's reference speed before the run is declared diverged",
+);
 
 /// What a method asks of the frame when it is built.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,7 +92,7 @@ pub struct Frame<K: KernelShape, const D: usize> {
     pub timings: Timings,
     /// The bounds checked after each step.
     pub bounds: BlowUpBounds<D>,
-    /// The scene's equation of state (reference density, sound speed, background pressure).
+    /// The scene's equation of state ([`EquationOfState::for_scene`]).
     pub eos: EquationOfState,
     /// Total uniform acceleration (gravity plus body force), if any.
     pub accel: Option<Vector<D>>,
@@ -100,16 +117,14 @@ pub struct Frame<K: KernelShape, const D: usize> {
 }
 
 impl<K: KernelShape, const D: usize> Frame<K, D> {
-    /// The frame of a scene: the scene validated, the kernel of `config.hdx`, the cell lists,
+    /// The frame of a scene: the scene validated, its equation of state, the kernel of
+    /// `config.hdx`, the cell lists,
     /// the walls with their volumes `m / rho`, sorted, and checked to cover the kernel
     /// support. The fluid is the scene's, not yet indexed: the method sets its state, then
     /// [`Framed::start`] indexes it.
-    pub fn new(
-        scene: &Scene<D>,
-        eos: EquationOfState,
-        config: FrameConfig,
-    ) -> Result<Self, SolverError> {
+    pub fn new(scene: &Scene<D>, config: FrameConfig) -> Result<Self, SolverError> {
         scene.validate()?;
+        let eos = EquationOfState::for_scene(scene);
         let kernel = Kernel::<K, D>::new(config.hdx * scene.dx);
         let radius = kernel.support() * (1.0 + config.skin);
         let spec = GridSpec::new(
@@ -509,7 +524,6 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eos::EquationOfState;
     use crate::kernel::WendlandC2;
     use crate::samples::{hydrostatic_tank, taylor_green};
     use crate::time::{StepLimit, StepLimits};
@@ -548,7 +562,9 @@ mod tests {
             scene: &Scene<D>,
             options: &mut OptionMap,
         ) -> Result<Framed<K, Self, D>, SolverError> {
-            let cfl = options.take("cfl", 0.5)?;
+            const CFL: OptionSpec =
+                OptionSpec::real("cfl", Range::open_closed(0.0, 1.0), 0.5, "CFL number");
+            let cfl = options.real(&CFL)?;
             options.finish()?;
             let config = FrameConfig {
                 hdx: 1.5,
@@ -556,8 +572,7 @@ mod tests {
                 max_density_deviation: f64::INFINITY,
                 max_speed_ratio: 10.0,
             };
-            let eos = EquationOfState::linear(scene.rho0, scene.c0, 0.0);
-            Framed::start(Frame::new(scene, eos, config)?, FreeStreaming { cfl })
+            Framed::start(Frame::new(scene, config)?, FreeStreaming { cfl })
         }
     }
 
@@ -643,15 +658,14 @@ mod tests {
     fn walls_thinner_than_the_kernel_support_are_refused_naming_both() {
         // Three layers fill 2h = 3 dx at h/dx = 1.5, not 3.6 dx at h/dx = 1.8.
         let scene = hydrostatic_tank(8, 0.5, 0.5);
-        let eos = EquationOfState::linear(scene.rho0, scene.c0, 0.0);
         let config = |hdx| FrameConfig {
             hdx,
             skin: 0.0,
             max_density_deviation: f64::INFINITY,
             max_speed_ratio: 10.0,
         };
-        assert!(Frame::<WendlandC2, 2>::new(&scene, eos, config(1.5)).is_ok());
-        let e = Frame::<WendlandC2, 2>::new(&scene, eos, config(1.8))
+        assert!(Frame::<WendlandC2, 2>::new(&scene, config(1.5)).is_ok());
+        let e = Frame::<WendlandC2, 2>::new(&scene, config(1.8))
             .err()
             .expect("thin walls accepted")
             .to_string();

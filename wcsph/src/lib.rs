@@ -1,7 +1,7 @@
 //! wcsph: weakly compressible SPH.
 //!
 //! - Continuity with the delta-SPH diffusive term and renormalised density gradient
-//!   (Antuono, Colagrossi, Marrone & Molteni 2010; Antuono et al. 2012), Tait or linear EOS.
+//!   (Antuono, Colagrossi, Marrone & Molteni 2010; Antuono et al. 2012), with the equation of state the scene declares (Tait or linear).
 //! - Momentum with the symmetric pressure gradient, Monaghan (1992) artificial viscosity and
 //!   the laminar viscosity of Morris, Fox & Zhu (1997).
 //! - Walls as dummy particles with extrapolated pressure (Adami, Hu & Adams 2012), in sph-core.
@@ -15,7 +15,8 @@
 //! [`cleaning`], [`tvf`] (transport velocity), [`integrate`]. The terms shared with other
 //! methods (Morris viscosity, shifting, gradients) are in `sph_core::terms`.
 //!
-//! Build a solver with [`new_solver`]; options are listed in [`options::WcsphOptions`].
+//! Build a solver with [`new_solver`]; options are declared in [`OPTIONS`] and their values
+//! in effect are [`options::WcsphOptions`].
 
 // `!(x > 0.0)` is deliberate: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -36,7 +37,7 @@ pub mod walls;
 mod tests;
 
 pub use method::{Wcsph, WcsphSolver};
-pub use options::WcsphOptions;
+pub use options::{WcsphOptions, OPTIONS};
 use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
 
 /// Builds a WCSPH solver for a scene from `--opt` options (the kernel shape is chosen at run

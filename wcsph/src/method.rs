@@ -10,11 +10,10 @@
 //! frame's `integrate`, `neighbours` (wrap) and `diagnostics` (blow-up checks).
 
 use crate::geometry::Geometry;
-use crate::options::{EosChoice, WcsphOptions};
+use crate::options::WcsphOptions;
 use crate::pair_state::PairState;
 use crate::rates::Rates;
 use sph_core::boundary::WallState;
-use sph_core::eos::EquationOfState;
 use sph_core::frame::{Advance, AfterStep, Frame, FrameConfig, Framed, FromOptions, Method};
 use sph_core::io::Checkpoint;
 use sph_core::particles::{permute_field, PermuteScratch};
@@ -54,18 +53,14 @@ pub struct Wcsph<K: KernelShape, const D: usize> {
 impl<K: KernelShape, const D: usize> Wcsph<K, D> {
     /// Builds the solver with parsed options.
     pub fn build(scene: &Scene<D>, opts: WcsphOptions) -> Result<WcsphSolver<K, D>, SolverError> {
-        let p_b = scene.background_pressure;
-        let eos = match opts.eos {
-            EosChoice::Tait => EquationOfState::tait(scene.rho0, scene.c0, p_b),
-            EosChoice::Linear => EquationOfState::linear(scene.rho0, scene.c0, p_b),
-        };
         let config = FrameConfig {
             hdx: opts.hdx,
             skin: opts.skin,
             max_density_deviation: opts.max_density_deviation,
             max_speed_ratio: opts.max_speed_ratio,
         };
-        let mut frame = Frame::<K, D>::new(scene, eos, config)?;
+        let mut frame = Frame::<K, D>::new(scene, config)?;
+        let eos = frame.eos;
         // The state follows from the scene's pressure through the EOS; each particle keeps
         // the volume the scene gave it.
         let fluid = &mut frame.fluid;
