@@ -20,7 +20,7 @@ pub struct VariantInfo {
 pub const VARIANTS: &[VariantInfo] = &[
     VariantInfo {
         name: "wcsph",
-        summary: "weakly compressible SPH (Monaghan 1994), Tait EOS, explicit time stepping",
+        summary: "weakly compressible SPH (Monaghan 1994), delta-SPH, the scene's EOS, explicit time stepping",
         implemented: true,
         options: wcsph::OPTIONS,
     },

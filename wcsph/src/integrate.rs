@@ -1,5 +1,6 @@
-//! Time integration of the WCSPH state: the sph-core integrators (PEC, predictor-corrector,
-//! RK2) drive a [`Stepping`] view of the frame and the method. Velocity and density (and
+//! Time integration of the WCSPH state: the sph-core integrators (PEC as in PySPH, the
+//! midpoint predictor-corrector of Monaghan 1989, Heun's RK2; `sph_core::time`) drive a
+//! [`Stepping`] view of the frame and the method. Velocity and density (and
 //! psi) are kicked, positions drifted with `v + shift`.
 
 use crate::method::{Wcsph, PSI};

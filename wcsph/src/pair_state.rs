@@ -1,6 +1,6 @@
-//! The equation-of-state pass: pressure from density through the scene's EOS (Tait or
-//! linear, `sph_core::eos`), the volume `m / rho`, and the packed state that the pair loops
-//! read of each neighbour.
+//! The equation-of-state pass: pressure from density through the scene's EOS (Tait,
+//! Batchelor 1967 / Monaghan 1994, or linear; `sph_core::eos`), the volume `m / rho`, and the
+//! packed state that the pair loops read of each neighbour.
 
 use sph_core::eos::EquationOfState;
 use sph_core::{ParticleSet, Vector};
