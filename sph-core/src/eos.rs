@@ -121,6 +121,16 @@ impl EquationOfState {
             Self::Linear { rho0, c0, p_b } => rho0 + (p - p_b) / (c0 * c0),
         }
     }
+    /// The Riemann-invariant integral `I(rho) = int_{rho0}^{rho} c(r) / r dr`: across a
+    /// rarefaction `u + I(rho)` (left wave) or `u - I(rho)` (right wave) is constant. Tait:
+    /// `2 (c(rho) - c0) / (gamma - 1)`; linear: `c0 ln(rho / rho0)`.
+    #[inline]
+    pub fn riemann_invariant(&self, rho: f64) -> f64 {
+        match *self {
+            Self::Tait { c0, gamma, .. } => 2.0 * (self.sound_speed(rho) - c0) / (gamma - 1.0),
+            Self::Linear { rho0, c0, .. } => c0 * (rho / rho0).max(1e-12).ln(),
+        }
+    }
     /// Sound speed `sqrt(dp/drho)` at density `rho`.
     #[inline(always)]
     pub fn sound_speed(&self, rho: f64) -> f64 {

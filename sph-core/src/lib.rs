@@ -11,6 +11,7 @@
 //! | [`geometry`] | lattice fills (box, sphere, polygon), wall layers |
 //! | [`operators`] | kernel sums, renormalised gradients |
 //! | [`eos`] | Tait and linear equations of state |
+//! | [`riemann`] | Riemann solvers of the barotropic Euler equations (exact, acoustic, HLL, Rusanov) for the flux methods |
 //! | [`time`] | time-step limits and integrators |
 //! | [`diagnostics`] | energies, momenta, blow-up detection |
 //! | [`io`] | CSV, VTK (.vtp), checkpoints |
@@ -33,6 +34,7 @@ pub mod neighbours;
 pub mod operators;
 pub mod options;
 pub mod particles;
+pub mod riemann;
 pub mod samples;
 pub mod scene;
 pub mod solver;

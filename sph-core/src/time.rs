@@ -1,8 +1,8 @@
 //! Time-step limits (acoustic CFL, viscous diffusion, body force; Monaghan 1992, Morris et al.
 //! 1997) and the integrators every method can use: predict-evaluate-correct with one rate
 //! evaluation per step (the midpoint rule whose predictor reuses the previous step's rates,
-//! as PySPH's PECIntegrator), the two-evaluation midpoint predictor-corrector (Monaghan 1989)
-//! and Heun's RK2.
+//! as PySPH's PECIntegrator), the two-evaluation midpoint predictor-corrector (Monaghan 1989),
+//! Heun's RK2 and the strong-stability-preserving RK3 of Shu & Osher (1988).
 //!
 //! A kick-drift-kick leapfrog is not offered: with the density as a kicked variable it
 //! integrates the acoustic (rho, v) pair by forward-Euler half steps and is unstable at
@@ -185,6 +185,9 @@ pub enum Integrator {
     PredictorCorrector,
     /// Heun's method (RK2): second order, two evaluations.
     Rk2,
+    /// The strong-stability-preserving third-order Runge-Kutta method of Shu & Osher (1988)
+    /// (TVD; the partner of MUSCL reconstruction): three evaluations.
+    SspRk3,
 }
 
 impl Integrator {
@@ -194,6 +197,8 @@ impl Integrator {
         match self {
             Integrator::Pec => 1.0,
             Integrator::PredictorCorrector | Integrator::Rk2 => 2.0,
+            // 1 + z + z^2/2 + z^3/6 stays within the unit disc down to z = -2.5127.
+            Integrator::SspRk3 => 2.51,
         }
     }
 
@@ -235,6 +240,22 @@ impl Integrator {
                 sys.blend_with_stored(0.5);
                 sys.eval_rates(t + dt)?;
             }
+            Integrator::SspRk3 => {
+                // y1 = y0 + dt f(y0); y2 = 3/4 y0 + 1/4 (y1 + dt f(y1));
+                // y3 = 1/3 y0 + 2/3 (y2 + dt f(y2)).
+                sys.store();
+                sys.drift(dt, false);
+                sys.kick(dt, false);
+                sys.eval_rates(t + dt)?;
+                sys.drift(dt, false);
+                sys.kick(dt, false);
+                sys.blend_with_stored(0.75);
+                sys.eval_rates(t + 0.5 * dt)?;
+                sys.drift(dt, false);
+                sys.kick(dt, false);
+                sys.blend_with_stored(1.0 / 3.0);
+                sys.eval_rates(t + dt)?;
+            }
         }
         Ok(())
     }
@@ -263,6 +284,11 @@ impl crate::options::Choice for Integrator {
             "Heun's method (RK2), two evaluations",
         ),
         ("heun", Integrator::Rk2, "same as rk2"),
+        (
+            "ssp-rk3",
+            Integrator::SspRk3,
+            "strong-stability-preserving RK3 (Shu & Osher 1988), three evaluations",
+        ),
     ];
 }
 crate::choice_str!(Integrator);
@@ -353,6 +379,18 @@ mod tests {
             let order = (e1 / e2).log2();
             assert!(order > 1.8 && order < 2.3, "{i}: order {order}");
         }
+    }
+
+    #[test]
+    fn ssp_rk3_is_third_order_and_more_accurate_than_rk2() {
+        let (e1, e2) = (
+            error(Integrator::SspRk3, 50),
+            error(Integrator::SspRk3, 100),
+        );
+        let order = (e1 / e2).log2();
+        assert!(order > 2.8 && order < 3.3, "order {order}");
+        assert!(e1 < 0.1 * error(Integrator::Rk2, 50), "{e1}");
+        assert_eq!("ssp-rk3".parse::<Integrator>().unwrap(), Integrator::SspRk3);
     }
 
     #[test]
