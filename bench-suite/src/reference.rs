@@ -5,6 +5,8 @@ use anyhow::{bail, Result};
 
 /// Martin & Moyce (1952) Table 2: surge front (T, Z) for a column of height 2a.
 pub const MARTIN_MOYCE: &str = include_str!("../data/martin_moyce_front_n2_a2.25.csv");
+/// Koshizuka & Oka (1996) MPS surge front (T, Z) for the same column of height 2a.
+pub const KOSHIZUKA_OKA_MPS: &str = include_str!("../data/koshizuka_oka_1996_mps_front_n2.csv");
 /// Monaghan (1994) elliptical drop: RK4 solution of the semi-axis ODE (t, a, b, A, p_centre).
 pub const ELLIPTIC_DROP_ODE: &str = include_str!("../data/elliptical_drop_monaghan1994_ode.csv");
 
@@ -84,6 +86,14 @@ mod tests {
         assert_eq!(mm.rows[15], vec![3.33, 4.11]);
         let t = mm.column(0);
         assert!(t.windows(2).all(|w| w[1] > w[0]), "T increasing");
+        let mps = Table::parse(KOSHIZUKA_OKA_MPS).unwrap();
+        assert_eq!((mps.headers.len(), mps.rows.len()), (2, 18));
+        assert_eq!(mps.rows[0], vec![0.0, 1.002]);
+        assert_eq!(mps.rows[17], vec![2.943, 3.997]);
+        assert!(
+            mps.column(0).windows(2).all(|w| w[1] > w[0]),
+            "T increasing"
+        );
         let drop = Table::parse(ELLIPTIC_DROP_ODE).unwrap();
         assert_eq!(drop.headers.len(), 5);
         assert_eq!(drop.rows.len(), 39);
