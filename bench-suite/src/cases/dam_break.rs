@@ -1,13 +1,27 @@
 //! dam-break: collapse of a water column a wide against the left wall of a tank 4a long
 //! (Martin & Moyce 1952; Koshizuka & Oka 1996). The surge front is compared with Martin &
-//! Moyce's Table 2.
+//! Moyce's Table 2 as it is (`front_rms`), after the time delay that fits it best
+//! (`front_shift`, `front_rms_shifted`), and with the MPS front of Koshizuka & Oka
+//! (`front_rms_mps`).
+//!
+//! Inviscid models with an instant release lead the experiment by a time offset (the gate's
+//! removal), not a speed error: the MPS front leads the table by 0.25-0.3 in T at Z = 2-4 with the
+//! same front speed. Hence the delay fit and the comparison with another inviscid model.
+//!
+//! How the simulated curve meets a reference: every metric goes through
+//! [`rms_against`], which interpolates the recorded front `Z(T)` linearly between its samples
+//! at each reference `T` and uses only the reference points inside the recorded time range.
+//!
+//! Both tables are for a column 2a high (n^2 = 2). With `--set aspect=N` (N != 2) the same
+//! metrics still compare with them, there being no other table in `data/`: they then measure the
+//! distance from the n^2 = 2 front, not an error.
 
 use super::{
     json_values, open_tank, surface_level, Case, CaseInfo, Curve, Observer, Outcome, Setup,
 };
 use crate::metrics::rms_against;
 use crate::params::{ParamSpec, Params};
-use crate::reference::{Table, MARTIN_MOYCE};
+use crate::reference::{Table, KOSHIZUKA_OKA_MPS, MARTIN_MOYCE};
 use anyhow::Result;
 use sph_core::boundary::WallSlip;
 use sph_core::geometry::lattice_box;
@@ -25,8 +39,12 @@ pub const A: f64 = 0.146;
 pub const TANK_LENGTH: f64 = 4.0;
 /// End time in `T = t sqrt(2 g / a)`: the front reaches the right wall (CASES.md).
 pub const T_END: f64 = 3.3;
-/// `front_rms` uses the reference points with `Z` below this.
+/// `front_rms`, `front_rms_mps` and the delay fit use the reference points with `Z` below this.
 pub const Z_MAX: f64 = 3.8;
+/// The delay fit (`front_shift`) uses the Martin & Moyce points from this `T` on.
+pub const SHIFT_T_MIN: f64 = 0.8;
+/// The range of delays, in `T`, that the fit searches.
+pub const SHIFT_RANGE: (f64, f64) = (0.0, 0.5);
 /// A particle counts for the front when it has at least this many neighbours within
 /// [`FRONT_RADIUS`] spacings (drops that broke away do not).
 pub const FRONT_NEIGHBOURS: usize = 3;
@@ -52,7 +70,12 @@ static INFO: CaseInfo = CaseInfo {
     resolution: "particles across the column width a",
     default_resolution: 40,
     params: PARAMS,
-    metrics: &["front_rms"],
+    metrics: &[
+        "front_rms",
+        "front_rms_mps",
+        "front_shift",
+        "front_rms_shifted",
+    ],
 };
 
 /// The dam-break case.
@@ -64,6 +87,13 @@ pub fn martin_moyce() -> Vec<(f64, f64)> {
     t.rows.iter().map(|r| (r[0], r[1])).collect()
 }
 
+/// Koshizuka & Oka (1996) MPS front as `(T, Z)`.
+pub fn koshizuka_oka_mps() -> Vec<(f64, f64)> {
+    let t =
+        Table::parse(KOSHIZUKA_OKA_MPS).expect("data/koshizuka_oka_1996_mps_front_n2.csv parses");
+    t.rows.iter().map(|r| (r[0], r[1])).collect()
+}
+
 /// `front_rms`: RMS of the simulated `Z(T)` (interpolated) against Martin & Moyce for `Z < 3.8`,
 /// no time shift, the initial row (T = 0, Z = 1, matched by construction) left out. Also
 /// returns how many reference points fell inside the simulated time range.
@@ -72,6 +102,109 @@ pub fn front_rms(t: &[f64], z: &[f64]) -> (f64, usize) {
         .into_iter()
         .filter(|&(tt, zz)| tt > 0.0 && zz < Z_MAX);
     rms_against(t, z, reference)
+}
+
+/// `front_rms_mps`: RMS of the simulated `Z(T)` against Koshizuka & Oka's MPS front for
+/// `Z < 3.8`, no time shift; as [`front_rms`] (same interpolation, initial row T = 0 left out,
+/// points outside the simulated time range left out), with the MPS table for reference.
+pub fn front_rms_mps(t: &[f64], z: &[f64]) -> (f64, usize) {
+    let reference = koshizuka_oka_mps()
+        .into_iter()
+        .filter(|&(tt, zz)| tt > 0.0 && zz < Z_MAX);
+    rms_against(t, z, reference)
+}
+
+/// The best time delay of a simulated front and the RMS left after it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DelayFit {
+    /// The delay `s` in `T`: the simulated front is compared as `Z_sim(T - s)`, so a simulation
+    /// that leads the experiment (reaches each `Z` earlier) has `s > 0`.
+    pub delay: f64,
+    /// RMS of `Z_sim(T_k - s) - Z_k` over the reference points at that delay.
+    pub rms: f64,
+    /// How many reference points it used (the same for every delay in the range).
+    pub points: usize,
+}
+
+/// The delay `s` in `[lo, hi]` that minimises the RMS of `Z_sim(T_k - s) - Z_k` over the
+/// reference points `(T_k, Z_k)`, `Z_sim` the linear interpolation of `(t, z)` (through
+/// [`rms_against`], as every front metric).
+///
+/// The points used are those with `T_k - hi >= t[0]` and `T_k <= t[last]`, so that the same
+/// points count at every delay; `None` when there is none (or `t` is empty).
+///
+/// Exact minimisation: between the breakpoints `s = T_k - t_i` every `Z_sim(T_k - s)` is linear
+/// in `s`, so the mean square is a quadratic there; it is identified from its values at both
+/// ends and the middle of each interval, and its vertex, when inside, is a candidate beside the
+/// breakpoints and `lo`, `hi`. The least candidate wins, the smallest delay on a tie.
+pub fn fit_delay(
+    t: &[f64],
+    z: &[f64],
+    reference: &[(f64, f64)],
+    lo: f64,
+    hi: f64,
+) -> Option<DelayFit> {
+    let (&first, &last) = (t.first()?, t.last()?);
+    let points: Vec<(f64, f64)> = reference
+        .iter()
+        .copied()
+        .filter(|&(tk, _)| tk - hi >= first && tk - lo <= last)
+        .collect();
+    if points.is_empty() {
+        return None;
+    }
+    let mean_square = |s: f64| {
+        let (r, n) = rms_against(t, z, points.iter().map(|&(tk, zk)| (tk - s, zk)));
+        debug_assert_eq!(n, points.len());
+        r * r
+    };
+    let mut breaks: Vec<f64> = vec![lo, hi];
+    for &(tk, _) in &points {
+        breaks.extend(t.iter().map(|&ti| tk - ti).filter(|&s| s > lo && s < hi));
+    }
+    breaks.sort_by(f64::total_cmp);
+    breaks.dedup();
+    let mut candidates = breaks.clone();
+    for w in breaks.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (f0, fm, f1) = (mean_square(a), mean_square(0.5 * (a + b)), mean_square(b));
+        // f(x) = f0 + bx x + c x^2 on x = (s - a) / (b - a) in [0, 1].
+        let c = 2.0 * (f1 - 2.0 * fm + f0);
+        let bx = f1 - f0 - c;
+        if c > 0.0 {
+            let x = -bx / (2.0 * c);
+            if x > 0.0 && x < 1.0 {
+                candidates.push(a + x * (b - a));
+            }
+        }
+    }
+    candidates.sort_by(f64::total_cmp);
+    let (delay, ms) = candidates.into_iter().map(|s| (s, mean_square(s))).fold(
+        (f64::NAN, f64::INFINITY),
+        |best, (s, m)| {
+            if m < best.1 {
+                (s, m)
+            } else {
+                best
+            }
+        },
+    );
+    Some(DelayFit {
+        delay,
+        // No finite candidate (a non-finite front): NaN, reported as null.
+        rms: if delay.is_nan() { f64::NAN } else { ms.sqrt() },
+        points: points.len(),
+    })
+}
+
+/// `front_shift` and `front_rms_shifted`: [`fit_delay`] of the simulated front against Martin &
+/// Moyce's points with `T >= 0.8` and `Z < 3.8`, over delays in [0, 0.5].
+pub fn front_shift(t: &[f64], z: &[f64]) -> Option<DelayFit> {
+    let reference: Vec<(f64, f64)> = martin_moyce()
+        .into_iter()
+        .filter(|&(tt, zz)| tt >= SHIFT_T_MIN && zz < Z_MAX)
+        .collect();
+    fit_delay(t, z, &reference, SHIFT_RANGE.0, SHIFT_RANGE.1)
 }
 
 /// Largest x of fluid particles with at least [`FRONT_NEIGHBOURS`] neighbours within
@@ -219,6 +352,14 @@ impl Observer<2> for SurgeObserver {
             if used > 0 {
                 metrics.insert("front_rms".to_string(), rms);
             }
+            let (rms_mps, used_mps) = front_rms_mps(&t, &z);
+            if used_mps > 0 {
+                metrics.insert("front_rms_mps".to_string(), rms_mps);
+            }
+            if let Some(fit) = front_shift(&t, &z) {
+                metrics.insert("front_shift".to_string(), fit.delay);
+                metrics.insert("front_rms_shifted".to_string(), fit.rms);
+            }
         }
         let curves = vec![
             Curve {
@@ -239,6 +380,7 @@ impl Observer<2> for SurgeObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::metrics::interpolate;
 
     #[test]
     fn reference_loads_and_rms_measures_a_shift() {
@@ -255,6 +397,79 @@ mod tests {
         assert!((r - 0.1).abs() < 1e-12 && n == 13);
         // A run that stopped at T = 1: only the points before it.
         assert_eq!(front_rms(&t[..4], &z[..4]).1, 3);
+    }
+
+    #[test]
+    fn rms_against_the_mps_front() {
+        let mps = koshizuka_oka_mps();
+        assert_eq!(mps.len(), 18);
+        // The MPS table itself: zero over its 16 points with 0 < T and Z < 3.8.
+        let (t, z): (Vec<f64>, Vec<f64>) = mps.iter().copied().unzip();
+        assert_eq!(front_rms_mps(&t, &z), (0.0, 16));
+        // Offset by a constant in Z: that constant.
+        let z2: Vec<f64> = z.iter().map(|v| v - 0.07).collect();
+        let (r, n) = front_rms_mps(&t, &z2);
+        assert!((r - 0.07).abs() < 1e-12 && n == 16, "{r} {n}");
+        // The MPS front against Martin & Moyce, for the record: no shift 0.30 over the 12 points
+        // that its T range (to 2.943) covers; delayed, 0.2559 and RMS 0.0353 over 11 points
+        // (issue 14: 0.255 and 0.034).
+        let (r, n) = front_rms(&t, &z);
+        assert!((r - 0.30).abs() < 0.01 && n == 12, "{r} {n}");
+        let fit = front_shift(&t, &z).unwrap();
+        assert_eq!(fit.points, 11);
+        assert!((fit.delay - 0.2559).abs() < 1e-3, "{fit:?}");
+        assert!((fit.rms - 0.0353).abs() < 1e-3, "{fit:?}");
+    }
+
+    /// A smooth front-like curve: Z = 1 at T = 0, speed rising towards 1.3.
+    fn smooth_front(tt: f64) -> f64 {
+        1.0 + 1.3 * tt * tt / (1.0 + tt)
+    }
+
+    #[test]
+    fn delay_fit_recovers_a_known_delay() {
+        // A simulation that leads a known curve by 0.237: Z_sim(T) = f(T + 0.237), sampled every
+        // 0.005 to T = 3.3 (as a run records it); the reference is f at 15 points from T = 0.8.
+        let t: Vec<f64> = (0..=660).map(|k| k as f64 * 0.005).collect();
+        let lead = 0.237;
+        let z: Vec<f64> = t.iter().map(|&tt| smooth_front(tt + lead)).collect();
+        let reference: Vec<(f64, f64)> = (0..15)
+            .map(|k| 0.8 + 0.17 * k as f64)
+            .map(|tt| (tt, smooth_front(tt)))
+            .collect();
+        let fit = fit_delay(&t, &z, &reference, 0.0, 0.5).unwrap();
+        assert_eq!(fit.points, 15);
+        assert!((fit.delay - lead).abs() < 1e-3, "{fit:?}");
+        assert!(fit.rms < 1e-4, "{fit:?}");
+        // No lead: zero delay; a lead past the range: the range's end, with a residual.
+        let fit = fit_delay(
+            &t,
+            &t.iter().map(|&v| smooth_front(v)).collect::<Vec<_>>(),
+            &reference,
+            0.0,
+            0.5,
+        )
+        .unwrap();
+        assert!(fit.delay.abs() < 1e-3 && fit.rms < 1e-4, "{fit:?}");
+        let z9: Vec<f64> = t.iter().map(|&tt| smooth_front(tt + 0.9)).collect();
+        let fit = fit_delay(&t, &z9, &reference, 0.0, 0.5).unwrap();
+        assert!(fit.delay == 0.5 && fit.rms > 0.1, "{fit:?}");
+        // Martin & Moyce's own curve led by 0.255 (its table, linear between rows, sampled every
+        // 0.005): front_shift finds 0.255 over its 12 points with T >= 0.8 and Z < 3.8.
+        let mm = martin_moyce();
+        let (mt, mz): (Vec<f64>, Vec<f64>) = mm.iter().copied().unzip();
+        let z_mm: Vec<f64> = t
+            .iter()
+            .map(|&tt| interpolate(&mt, &mz, (tt + 0.255).min(3.33)).unwrap())
+            .collect();
+        let fit = front_shift(&t, &z_mm).unwrap();
+        assert_eq!(fit.points, 12);
+        assert!(
+            (fit.delay - 0.255).abs() < 1e-3 && fit.rms < 1e-3,
+            "{fit:?}"
+        );
+        // A run too short for any point: no fit.
+        assert_eq!(front_shift(&t[..100], &z[..100]), None);
     }
 
     #[test]
