@@ -108,6 +108,17 @@ fn dam_break_front_follows_martin_moyce_and_the_column_falls() {
     // N = 40 and not met there). Bound: measured + 0.05.
     let e = s.errors["front_rms"];
     assert!(e < 0.2, "front_rms {e}");
+    // Against the MPS front of Koshizuka & Oka (no shift): measured 0.1475 at N = 12 (0.024 at
+    // N = 40). Bound: measured + 0.05, as front_rms.
+    let e = s.errors["front_rms_mps"];
+    assert!(e < 0.2, "front_rms_mps {e}");
+    // The delay that fits Martin & Moyce best over T >= 0.8: measured 0.1232 at N = 12 (0.243 at
+    // N = 40; MPS 0.256), leaving an RMS of 0.0190 (0.021 at N = 40). Bounds: the delay within
+    // +- 0.05 of measured, the RMS left below measured + 0.02.
+    let shift = s.errors["front_shift"];
+    assert!((shift - 0.1232).abs() < 0.05, "front_shift {shift}");
+    let e = s.errors["front_rms_shifted"];
+    assert!(e < 0.04, "front_rms_shifted {e}");
     // Z against each Martin & Moyce point (T > 0, Z < 3.8): inviscid SPH leads the experiment,
     // measured Z_sim - Z_ref from -0.075 (T = 0.41) to +0.198 (T = 2.20). Bound: three spacings.
     for (tr, zr) in martin_moyce()
