@@ -45,18 +45,11 @@ pub mod decl {
     use super::SourceChoice;
     use crate::linear::SolverChoice;
     use sph_core::options::{OptionSpec, Range};
-    use sph_core::KernelChoice;
 
     /// `kernel`.
-    pub const KERNEL: OptionSpec =
-        OptionSpec::choice::<KernelChoice>("kernel", "wendland-c2", "smoothing kernel shape");
+    pub const KERNEL: OptionSpec = sph_core::frame::KERNEL;
     /// `hdx`.
-    pub const HDX: OptionSpec = OptionSpec::real(
-        "hdx",
-        Range::open(0.5, 4.0),
-        1.5,
-        "smoothing length over particle spacing",
-    );
+    pub const HDX: OptionSpec = sph_core::frame::HDX;
     /// `solver`.
     pub const SOLVER: OptionSpec = OptionSpec::choice::<SolverChoice>(
         "solver",

@@ -30,6 +30,21 @@ use crate::solver::{Fields, OptionMap, Probe, Solver, SolverError, StepInfo, Tim
 use crate::time::RunClock;
 use std::time::Instant;
 
+/// `kernel`, declared once for every kernel method.
+pub const KERNEL: OptionSpec = OptionSpec::choice::<crate::kernel::KernelChoice>(
+    "kernel",
+    "wendland-c2",
+    "smoothing kernel shape",
+);
+
+/// `hdx`, declared once for every kernel method.
+pub const HDX: OptionSpec = OptionSpec::real(
+    "hdx",
+    Range::open(0.5, 4.0),
+    1.5,
+    "smoothing length over particle spacing",
+);
+
 /// `max_density_deviation`, declared once for the methods whose density varies.
 pub const MAX_DENSITY_DEVIATION: OptionSpec = OptionSpec::real(
     "max_density_deviation",

@@ -40,18 +40,11 @@ pub mod decl {
     use super::DeltaForm;
     use sph_core::options::{OptionSpec, Range};
     use sph_core::time::Integrator;
-    use sph_core::KernelChoice;
 
     /// `kernel`.
-    pub const KERNEL: OptionSpec =
-        OptionSpec::choice::<KernelChoice>("kernel", "wendland-c2", "smoothing kernel shape");
+    pub const KERNEL: OptionSpec = sph_core::frame::KERNEL;
     /// `hdx`.
-    pub const HDX: OptionSpec = OptionSpec::real(
-        "hdx",
-        Range::open(0.5, 4.0),
-        1.5,
-        "smoothing length over particle spacing",
-    );
+    pub const HDX: OptionSpec = sph_core::frame::HDX;
     /// `delta`.
     pub const DELTA: OptionSpec = OptionSpec::real(
         "delta",
