@@ -102,6 +102,7 @@ pub fn build<const D: usize>(
     let info: &'static CaseInfo = case.info();
     let params = Params::new(info.name, info.params, &req.set)?;
     let resolution = req.resolution.unwrap_or(info.default_resolution);
+    check_size(case, &params, resolution)?;
     let mut setup = case
         .setup(&params, resolution)
         .with_context(|| format!("building case '{}' at resolution {resolution}", info.name))?;
@@ -114,6 +115,70 @@ pub fn build<const D: usize>(
     }
     setup.scene.validate()?;
     Ok((setup, params, resolution))
+}
+
+/// Memory a run takes per particle, at most: the peak resident size grows by 0.94 kB per
+/// particle with wcsph and by 1.63 kB with isph (taylor-green in 2D, N = 200 to 400, measured
+/// with `/usr/bin/time -v` on 2026-12-16); 2 KiB covers both.
+pub const BYTES_PER_PARTICLE: f64 = 2048.0;
+
+/// Above this resolution a run's size is estimated before its scene is built: from the
+/// scene at half of it, scaled by `(resolution / probe)^D` (walls scale slower: an upper
+/// estimate).
+pub const SIZE_CHECK_RESOLUTION: usize = 64;
+
+/// The memory this machine has available (`MemAvailable` of `/proc/meminfo`), in bytes;
+/// `None` where it cannot be read.
+pub fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// Refuses a run too large for the machine before anything of its size is allocated, with
+/// the particle count and memory it would need and the memory available.
+fn check_size<const D: usize>(
+    case: &dyn Case<D>,
+    params: &Params,
+    resolution: usize,
+) -> Result<()> {
+    if resolution <= SIZE_CHECK_RESOLUTION {
+        return Ok(());
+    }
+    let Some(available) = available_memory() else {
+        return Ok(());
+    };
+    let probe = SIZE_CHECK_RESOLUTION / 2;
+    // A case that cannot be built at the probe resolution is left to its own checks.
+    let Ok(small) = case.setup(params, probe) else {
+        return Ok(());
+    };
+    let n_probe = small.scene.fluid.len() + small.scene.walls.len();
+    let particles = n_probe as f64 * (resolution as f64 / probe as f64).powi(D as i32);
+    let needed = particles * BYTES_PER_PARTICLE;
+    ensure!(
+        needed <= available,
+        "'{}' at resolution {resolution} is too large for this machine: about {particles:.2e} \
+         particles ({n_probe} at resolution {probe}, times ({resolution}/{probe})^{D}), needing \
+         about {} at {:.0} bytes a particle, with {} available; use a resolution of at most {}",
+        case.info().name,
+        human_bytes(needed),
+        BYTES_PER_PARTICLE,
+        human_bytes(available),
+        (probe as f64 * (available / (n_probe as f64 * BYTES_PER_PARTICLE)).powf(1.0 / D as f64))
+            .floor()
+    );
+    Ok(())
+}
+
+/// Bytes in GB or TB with three digits.
+fn human_bytes(b: f64) -> String {
+    if b >= 1e12 {
+        format!("{:.3} TB", b / 1e12)
+    } else {
+        format!("{:.3} GB", b / 1e9)
+    }
 }
 
 /// Step statistics of a run.

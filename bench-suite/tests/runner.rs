@@ -193,3 +193,37 @@ fn unknown_options_parameters_and_unimplemented_variants_are_clear_errors() {
         "{e}"
     );
 }
+
+#[test]
+fn a_run_too_large_for_the_machine_is_refused_before_it_allocates() {
+    // Resolution 100000 on taylor-green is 1e10 particles (it used to abort with "memory
+    // allocation of 160000000000 bytes failed").
+    let Some(available) = bench_suite::run::available_memory() else {
+        eprintln!("no /proc/meminfo here: the size check is skipped, and so is this test");
+        return;
+    };
+    let req = RunRequest {
+        case: "taylor-green".into(),
+        variant: "wcsph".into(),
+        resolution: Some(100_000),
+        ..Default::default()
+    };
+    let e = format!("{:#}", run(&req).unwrap_err());
+    println!("{e}");
+    assert!(e.contains("too large for this machine"), "{e}");
+    // The estimate: 32^2 = 1024 particles at the probe resolution, times (100000/32)^2.
+    assert!(e.contains("about 1.00e10 particles"), "{e}");
+    assert!(e.contains("20.480 TB") && e.contains("available"), "{e}");
+    // The largest resolution that fits: 32 sqrt(available / (1024 x 2048)), read from the
+    // memory available a moment earlier (it moves a little between the two readings).
+    let largest: f64 = e
+        .rsplit("at most ")
+        .next()
+        .and_then(|t| t.trim().parse().ok())
+        .expect("the message names the largest resolution");
+    let expect = 32.0 * (available / (1024.0 * 2048.0)).sqrt();
+    assert!(
+        (largest - expect).abs() < 0.05 * expect,
+        "{largest} vs {expect}"
+    );
+}
