@@ -246,7 +246,13 @@ pub fn run_with<const D: usize>(
     let setup_s = setup_clock.elapsed().as_secs_f64();
 
     let dir = out_dir(req, resolution);
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("creating the output folder {}", dir.display()))?;
+    // Found out now, not at the end of the run: the folder takes a file.
+    let probe = dir.join(".write-test");
+    std::fs::write(&probe, b"")
+        .and_then(|()| std::fs::remove_file(&probe))
+        .with_context(|| format!("the output folder {} is not writable", dir.display()))?;
     for f in RUN_FILES {
         let p = dir.join(f);
         if p.exists() {

@@ -227,3 +227,26 @@ fn a_run_too_large_for_the_machine_is_refused_before_it_allocates() {
         "{largest} vs {expect}"
     );
 }
+
+#[test]
+fn an_output_folder_that_cannot_be_made_is_an_error_before_the_run() {
+    let dir = scratch("not-a-folder");
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("taken");
+    std::fs::write(&file, b"a file, not a folder").unwrap();
+    let req = RunRequest {
+        case: "taylor-green".into(),
+        variant: "wcsph".into(),
+        resolution: Some(20),
+        t_end: Some(1e-3),
+        out: Some(file.clone()),
+        ..Default::default()
+    };
+    let e = format!("{:#}", run(&req).unwrap_err());
+    assert!(
+        e.contains("creating the output folder") && e.contains("taken"),
+        "{e}"
+    );
+    // Nothing was written over the file.
+    assert_eq!(std::fs::read(&file).unwrap(), b"a file, not a folder");
+}
