@@ -541,7 +541,7 @@ mod tests {
     use super::*;
     use crate::kernel::WendlandC2;
     use crate::samples::{hydrostatic_tank, taylor_green};
-    use crate::time::{StepLimit, StepLimits};
+    use crate::time::StepLimits;
 
     /// The smallest method on the frame: particles stream at their velocity, nothing else.
     /// Its whole code is the struct and the two trait impls below.
@@ -665,8 +665,10 @@ mod tests {
                 Err(e) => break e.to_string(),
             }
         };
-        assert!(err.contains("id 3") && err.contains("left"), "{err}");
-        let _ = StepLimit::Cfl;
+        assert!(
+            err.contains("(id 3)") && err.contains("left the domain"),
+            "{err}"
+        );
     }
 
     #[test]
