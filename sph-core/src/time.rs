@@ -212,53 +212,56 @@ impl Integrator {
     /// last midpoint).
     pub fn step<S: Integrable>(self, sys: &mut S, t: f64, dt: f64) -> Result<(), S::Error> {
         match self {
-            Integrator::Pec => {
-                sys.store();
-                sys.kick(0.5 * dt, false);
-                sys.drift(0.5 * dt, false);
-                sys.eval_rates(t + 0.5 * dt)?;
-                sys.drift(dt, true);
-                sys.kick(dt, true);
-            }
+            Integrator::Pec => midpoint(sys, t, dt),
             Integrator::PredictorCorrector => {
-                sys.store();
-                sys.kick(0.5 * dt, false);
-                sys.drift(0.5 * dt, false);
-                sys.eval_rates(t + 0.5 * dt)?;
-                // Positions advance with the midpoint velocity, then the velocity.
-                sys.drift(dt, true);
-                sys.kick(dt, true);
-                sys.eval_rates(t + dt)?;
+                midpoint(sys, t, dt)?;
+                sys.eval_rates(t + dt)
             }
-            Integrator::Rk2 => {
-                sys.store();
-                sys.drift(dt, false);
-                sys.kick(dt, false);
-                sys.eval_rates(t + dt)?;
-                sys.drift(dt, false);
-                sys.kick(dt, false);
-                sys.blend_with_stored(0.5);
-                sys.eval_rates(t + dt)?;
-            }
-            Integrator::SspRk3 => {
-                // y1 = y0 + dt f(y0); y2 = 3/4 y0 + 1/4 (y1 + dt f(y1));
-                // y3 = 1/3 y0 + 2/3 (y2 + dt f(y2)).
-                sys.store();
-                sys.drift(dt, false);
-                sys.kick(dt, false);
-                sys.eval_rates(t + dt)?;
-                sys.drift(dt, false);
-                sys.kick(dt, false);
-                sys.blend_with_stored(0.75);
-                sys.eval_rates(t + 0.5 * dt)?;
-                sys.drift(dt, false);
-                sys.kick(dt, false);
-                sys.blend_with_stored(1.0 / 3.0);
-                sys.eval_rates(t + dt)?;
-            }
+            // Heun: y1 = y0 + dt f(y0); y2 = 1/2 y0 + 1/2 (y1 + dt f(y1)).
+            Integrator::Rk2 => shu_osher(sys, &[(dt, None), (dt, Some(0.5))], t, dt),
+            // y1 = y0 + dt f(y0); y2 = 3/4 y0 + 1/4 (y1 + dt f(y1));
+            // y3 = 1/3 y0 + 2/3 (y2 + dt f(y2)).
+            Integrator::SspRk3 => shu_osher(
+                sys,
+                &[(dt, None), (0.5 * dt, Some(0.75)), (dt, Some(1.0 / 3.0))],
+                t,
+                dt,
+            ),
         }
-        Ok(())
     }
+}
+
+/// The midpoint step of PEC and the predictor-corrector: `y* = y_n + dt/2 f`, evaluate at
+/// the midpoint, then positions with the midpoint velocity and the velocity from `y_n`.
+fn midpoint<S: Integrable>(sys: &mut S, t: f64, dt: f64) -> Result<(), S::Error> {
+    sys.store();
+    sys.kick(0.5 * dt, false);
+    sys.drift(0.5 * dt, false);
+    sys.eval_rates(t + 0.5 * dt)?;
+    sys.drift(dt, true);
+    sys.kick(dt, true);
+    Ok(())
+}
+
+/// An explicit Runge-Kutta method in Shu-Osher form: each stage is a forward-Euler step
+/// `y <- y + dt f(y)` (positions with the current velocity, then the velocity), blended with
+/// the stored `y_n` by the stage's weight, then evaluated at `t + offset`.
+fn shu_osher<S: Integrable>(
+    sys: &mut S,
+    stages: &[(f64, Option<f64>)],
+    t: f64,
+    dt: f64,
+) -> Result<(), S::Error> {
+    sys.store();
+    for &(offset, blend) in stages {
+        sys.drift(dt, false);
+        sys.kick(dt, false);
+        if let Some(a) = blend {
+            sys.blend_with_stored(a);
+        }
+        sys.eval_rates(t + offset)?;
+    }
+    Ok(())
 }
 
 impl crate::options::Choice for Integrator {
