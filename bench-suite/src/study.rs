@@ -20,14 +20,16 @@
 //! Each run writes into `<out>/runs/<case>-<variant>-<resolution>/`; a run whose
 //! `summary.json` is already there is read back instead of run again (resumable). A run that
 //! fails (blow-up, a variant that cannot run the case) is a row with `stable = false` and the
-//! reason, and the study goes on.
+//! reason, and the study goes on. A run that could not start (an error before its first step)
+//! leaves its failed summary as [`NOT_STARTED`] in its folder: a resumed study tries it again,
+//! the merge of shards ([`crate::shard`]) reads it as the row that the study would have written.
 
 use crate::cases;
-use crate::records::{read_summary, RunSummary};
+use crate::records::{read_summary, write_summary, RunSummary};
 use crate::run::{self, RunRequest};
 use crate::variants;
 use anyhow::{bail, Context, Result};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -59,7 +61,7 @@ pub const BUILT_IN: &[(&str, &str, &str)] = &[
 ];
 
 /// A study: what to run.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Study {
     /// Its name.
@@ -77,20 +79,21 @@ pub struct Study {
 }
 
 /// One variant of a study.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct VariantSpec {
     /// Variant name (`wcsph`, ...).
     pub name: String,
     /// Name in the results when the variant appears with several option sets.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub label: Option<String>,
     /// `--opt` pairs.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub options: BTreeMap<String, toml::Value>,
 }
 
 /// One case of a study.
-#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CaseSpec {
     /// Case name.
@@ -98,9 +101,10 @@ pub struct CaseSpec {
     /// Resolutions to run.
     pub resolutions: Vec<usize>,
     /// End time instead of the case's.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub t_end: Option<f64>,
     /// `--set` pairs.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub set: BTreeMap<String, toml::Value>,
 }
 
@@ -269,24 +273,40 @@ pub fn failed_summary(req: &RunRequest, reason: String) -> RunSummary {
     }
 }
 
+/// The file in a run folder that holds the failed summary of a run that could not start.
+pub const NOT_STARTED: &str = "not_started.json";
+
+/// The failed summary of a planned run whose variant cannot run its case (the case or the
+/// variant registry says why); `None` when it can run.
+pub fn unrunnable(p: &PlannedRun) -> Option<RunSummary> {
+    cases::find(&p.request.case)
+        .ok()
+        .and_then(|c| variants::cannot_run(&c, &p.request.variant))
+        .map(|reason| failed_summary(&p.request, reason))
+}
+
 /// Runs (or reads back) one planned run.
 pub fn run_one(p: &PlannedRun) -> RunRecord {
     let dir = p.request.out.clone().expect("planned runs have a folder");
     let summary_path = dir.join("summary.json");
     let summary = match read_summary(&summary_path) {
         Ok(s) if summary_path.exists() => s,
-        _ => {
-            let why = cases::find(&p.request.case)
-                .ok()
-                .and_then(|c| variants::cannot_run(&c, &p.request.variant));
-            match why {
-                Some(reason) => failed_summary(&p.request, reason),
-                None => match run::run(&p.request) {
-                    Ok(o) => o.summary,
-                    Err(e) => failed_summary(&p.request, format!("{e:#}")),
-                },
+        _ => unrunnable(p).unwrap_or_else(|| {
+            let not_started = dir.join(NOT_STARTED);
+            // A stale record of an earlier try; a folder where it cannot be removed or
+            // written only makes the merge of shards report the run as missing.
+            let _ = std::fs::remove_file(&not_started);
+            match run::run(&p.request) {
+                Ok(o) => o.summary,
+                Err(e) => {
+                    let s = failed_summary(&p.request, format!("{e:#}"));
+                    let _ = std::fs::create_dir_all(&dir)
+                        .map_err(anyhow::Error::from)
+                        .and_then(|()| write_summary(&not_started, &s));
+                    s
+                }
             }
-        }
+        }),
     };
     RunRecord {
         case: p.case.clone(),
@@ -296,11 +316,9 @@ pub fn run_one(p: &PlannedRun) -> RunRecord {
     }
 }
 
-/// Runs a study into `out`: every run (resuming), `results.csv` and the report. Progress
-/// lines go to stderr unless `quiet`.
-pub fn run_study(study: &Study, out: &Path, quiet: bool) -> Result<Vec<RunRecord>> {
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let plan = study.plan(out);
+/// Runs (or reads back) planned runs one after another, in the order given. Progress lines
+/// go to stderr unless `quiet`.
+pub fn run_all(plan: &[&PlannedRun], quiet: bool) -> Vec<RunRecord> {
     let clock = Instant::now();
     let mut records = Vec::with_capacity(plan.len());
     for (k, p) in plan.iter().enumerate() {
@@ -324,8 +342,25 @@ pub fn run_study(study: &Study, out: &Path, quiet: bool) -> Result<Vec<RunRecord
         }
         records.push(r);
     }
-    write_results(&out.join("results.csv"), &records)?;
-    crate::report::write(&study.name, &study.description, &records, out)?;
+    records
+}
+
+/// Writes what a study leaves besides its run folders into `out`: `results.csv` and the
+/// report, from the records in plan order. A study on one machine and the merge of its shards
+/// both end here, so that the two write the same files.
+pub fn write_outputs(study: &Study, records: &[RunRecord], out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    write_results(&out.join("results.csv"), records)?;
+    crate::report::write(&study.name, &study.description, records, out)
+}
+
+/// Runs a study into `out`: every run (resuming), `results.csv` and the report. Progress
+/// lines go to stderr unless `quiet`.
+pub fn run_study(study: &Study, out: &Path, quiet: bool) -> Result<Vec<RunRecord>> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let plan = study.plan(out);
+    let records = run_all(&plan.iter().collect::<Vec<_>>(), quiet);
+    write_outputs(study, &records, out)?;
     Ok(records)
 }
 
