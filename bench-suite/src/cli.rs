@@ -3,6 +3,7 @@
 use crate::cases::CASES;
 use crate::params::parse_pairs;
 use crate::run::{self, RunRequest, RunSummary};
+use crate::shard::{self, Shard};
 use crate::study::{self, Study};
 use crate::variants::cannot_run;
 use crate::variants::VARIANTS;
@@ -30,6 +31,9 @@ pub enum Command {
     Run(RunArgs),
     /// Runs a study (built-in name or TOML file): results.csv, plots, REPORT.md, index.html.
     Study(StudyArgs),
+    /// Merges the shard folders of a study (`study --shard`) into results.csv, plots,
+    /// REPORT.md and index.html, as the study on one machine writes them.
+    Report(ReportArgs),
     /// The variant and resolution that reach a target error in the least time.
     Recommend(RecommendArgs),
 }
@@ -47,12 +51,31 @@ pub struct ListArgs {
 pub struct StudyArgs {
     /// A built-in study (`default`, `smoke`, `nextmuse`) or a study file (.toml).
     pub study: String,
-    /// Output folder (default: `report/<study name>`; the default study: `report`).
+    /// Output folder (default: `report/<study name>`; the default study: `report`; with
+    /// `--merge`, the first folder merged).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Run only the planned runs whose index in plan order is K mod N (one of N machines),
+    /// with no results.csv and no report: merge the shard folders with `bench-suite report`.
+    #[arg(long, value_name = "K/N", conflicts_with = "merge")]
+    pub shard: Option<Shard>,
+    /// Run nothing: merge these shard (or study) folders into results.csv and the report.
+    #[arg(long, value_name = "DIR", num_args = 1..)]
+    pub merge: Vec<PathBuf>,
     /// No progress lines on stderr.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Arguments of `bench-suite report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Shard folders of one study (each with `study.toml` and `runs/`), e.g. `shards/*`.
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Output folder (default: the first shard folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// Arguments of `bench-suite recommend`.
@@ -212,12 +235,8 @@ fn run_command(args: &RunArgs) -> Result<ExitCode> {
     })
 }
 
-/// Runs a study into `out` (default `report/<name>`) and says where the report is.
-fn study_command(name: &str, out: Option<PathBuf>, quiet: bool) -> Result<ExitCode> {
-    let s = Study::load(name)?;
-    let out = out.unwrap_or_else(|| PathBuf::from("report").join(&s.name));
-    let clock = std::time::Instant::now();
-    let records = study::run_study(&s, &out, quiet)?;
+/// `N runs (F failed, S that the variant cannot run)` of a set of records.
+fn tally(records: &[study::RunRecord]) -> String {
     let cannot = |r: &study::RunRecord| {
         crate::cases::find(&r.summary.case)
             .ok()
@@ -229,11 +248,71 @@ fn study_command(name: &str, out: Option<PathBuf>, quiet: bool) -> Result<ExitCo
         .iter()
         .filter(|r| !r.summary.stable && !cannot(r))
         .count();
+    format!(
+        "{} runs ({failed} failed, {skipped} that the variant cannot run)",
+        records.len()
+    )
+}
+
+/// Runs a study into `out` (default `report/<name>`) and says where the report is.
+fn study_command(name: &str, out: Option<PathBuf>, quiet: bool) -> Result<ExitCode> {
+    let s = Study::load(name)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("report").join(&s.name));
+    let clock = std::time::Instant::now();
+    let records = study::run_study(&s, &out, quiet)?;
     eprintln!(
-        "study '{}': {} runs ({failed} failed, {skipped} that the variant cannot run) in {:.1} s; report: {}",
+        "study '{}': {} in {:.1} s; report: {}",
         s.name,
-        records.len(),
+        tally(&records),
         clock.elapsed().as_secs_f64(),
+        out.join("index.html").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs one shard of a study into `out` (default `report/<name>`), lists its runs and says
+/// how to merge.
+fn shard_command(name: &str, sh: Shard, out: Option<PathBuf>, quiet: bool) -> Result<ExitCode> {
+    let s = Study::load(name)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("report").join(&s.name));
+    let clock = std::time::Instant::now();
+    let records = shard::run_shard(&s, sh, &out, quiet)?;
+    let mut text = format!(
+        "study '{}', shard {sh}: {} of {} in {:.1} s, in {}:\n",
+        s.name,
+        tally(&records),
+        s.plan(&out).len(),
+        clock.elapsed().as_secs_f64(),
+        out.join("runs").display()
+    );
+    for r in &records {
+        let state = match &r.summary.failure {
+            None => "ok".to_string(),
+            Some(f) => format!("FAILED: {}", f.lines().next().unwrap_or("")),
+        };
+        let folder = r.dir.file_name().unwrap_or_default().to_string_lossy();
+        let _ = writeln!(text, "  {folder}: {state}");
+    }
+    let _ = write!(
+        text,
+        "no results.csv or report yet: when all {} shards are done, merge their folders with \
+         `bench-suite report DIR... --out DIR`",
+        sh.count
+    );
+    eprintln!("{text}");
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Merges shard folders into `out` (default: the first of them) and says where the report is.
+fn merge_command(given: Option<&str>, dirs: &[PathBuf], out: Option<PathBuf>) -> Result<ExitCode> {
+    let given = given.map(Study::load).transpose()?;
+    let out = out.unwrap_or_else(|| dirs[0].clone());
+    let (s, records) = shard::merge(given.as_ref(), dirs, &out)?;
+    eprintln!(
+        "study '{}': merged {} from {} folders; report: {}",
+        s.name,
+        tally(&records),
+        dirs.len(),
         out.join("index.html").display()
     );
     Ok(ExitCode::SUCCESS)
@@ -254,7 +333,14 @@ pub fn main() -> ExitCode {
             })
         }
         Some(Command::Run(args)) => run_command(args),
-        Some(Command::Study(args)) => study_command(&args.study, args.out.clone(), args.quiet),
+        Some(Command::Study(a)) if !a.merge.is_empty() => {
+            merge_command(Some(&a.study), &a.merge, a.out.clone())
+        }
+        Some(Command::Study(a)) => match a.shard {
+            Some(sh) => shard_command(&a.study, sh, a.out.clone(), a.quiet),
+            None => study_command(&a.study, a.out.clone(), a.quiet),
+        },
+        Some(Command::Report(a)) => merge_command(None, &a.dirs, a.out.clone()),
         Some(Command::Recommend(a)) => crate::study::read_results(&a.results)
             .and_then(|rows| {
                 crate::recommend::recommend_text(

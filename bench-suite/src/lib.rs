@@ -13,6 +13,7 @@
 //! | [`reference`](mod@reference) | reference tables (`data/*.csv`) |
 //! | [`rng`] | a small deterministic random generator for lattice jitter |
 //! | [`study`] | studies (TOML): cases x variants x resolutions, `results.csv` |
+//! | [`shard`] | a study over several machines: `--shard K/N`, `study.toml`, the merge (`report`) |
 //! | [`report`] | a study's charts, `REPORT.md` and `index.html` |
 //! | [`plot`] | charts and particle scatter plots (plotters) |
 //! | [`recommend`] | the variant recommendation from a results table |
@@ -23,6 +24,7 @@
 //!
 //! ```text
 //! cli                                    the command line
+//! shard                                  runs one shard of a study; merges shard folders
 //! study                                  plans and runs a study, writes results.csv, calls report
 //! report                                 charts, REPORT.md, index.html
 //! recommend                              ranks the rows of a results table
@@ -48,5 +50,6 @@ pub mod reference;
 pub mod report;
 pub mod rng;
 pub mod run;
+pub mod shard;
 pub mod study;
 pub mod variants;
