@@ -4,6 +4,7 @@ use crate::cases::CASES;
 use crate::params::parse_pairs;
 use crate::run::{self, RunRequest, RunSummary};
 use crate::shard::{self, Shard};
+use crate::stress::{self, StressPlan};
 use crate::study::{self, Study};
 use crate::variants::cannot_run;
 use crate::variants::VARIANTS;
@@ -36,6 +37,9 @@ pub enum Command {
     Report(ReportArgs),
     /// The variant and resolution that reach a target error in the least time.
     Recommend(RecommendArgs),
+    /// Stability stress tests of one case (CFL sweep, long run, disorder, high Re, tension;
+    /// those that apply to it); `study stress` runs them all.
+    Stress(StressArgs),
 }
 
 /// Arguments of `bench-suite list`.
@@ -76,6 +80,33 @@ pub struct ReportArgs {
     /// Output folder (default: the first shard folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// Arguments of `bench-suite stress`.
+#[derive(Debug, Args)]
+pub struct StressArgs {
+    /// Case name; the tests that apply to it run.
+    pub case: String,
+    /// Method(s): wcsph, isph, sph-ale, fvpm (repeatable; default: every implemented one).
+    #[arg(long)]
+    pub variant: Vec<String>,
+    /// Resolution (default: the case's stress resolution).
+    #[arg(long)]
+    pub resolution: Option<usize>,
+    /// Runs at a time, each on one thread (default: the cores available).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// Output folder (default: `report/stress-<case>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress on stderr.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs at a time when `--jobs` is not given: the cores available.
+fn default_jobs() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
 /// Arguments of `bench-suite recommend`.
@@ -187,6 +218,7 @@ pub fn list_text() -> String {
     }
     s.push_str("studies:\n");
     s.push_str(&study::list_text());
+    let _ = writeln!(s, "  {:<16} {}", stress::STUDY_NAME, stress::STUDY_LINE);
     s
 }
 
@@ -254,8 +286,32 @@ fn tally(records: &[study::RunRecord]) -> String {
     )
 }
 
-/// Runs a study into `out` (default `report/<name>`) and says where the report is.
+/// Runs a stress plan into `out` and says where the report is.
+fn stress_command(
+    plan: &StressPlan,
+    title: &str,
+    out: &std::path::Path,
+    quiet: bool,
+) -> Result<ExitCode> {
+    let clock = std::time::Instant::now();
+    let rows = stress::run_stress(plan, title, out, quiet)?;
+    let failed = rows.iter().filter(|r| !r.stable).count();
+    eprintln!(
+        "stress '{title}': {} results ({failed} unstable or not run) in {:.1} s; report: {}",
+        rows.len(),
+        clock.elapsed().as_secs_f64(),
+        out.join("index.html").display()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs a study into `out` (default `report/<name>`) and says where the report is; the
+/// `stress` study runs the stress tests.
 fn study_command(name: &str, out: Option<PathBuf>, quiet: bool) -> Result<ExitCode> {
+    if name == stress::STUDY_NAME {
+        let out = out.unwrap_or_else(|| PathBuf::from("report").join(name));
+        return stress_command(&StressPlan::study(default_jobs()), name, &out, quiet);
+    }
     let s = Study::load(name)?;
     let out = out.unwrap_or_else(|| PathBuf::from("report").join(&s.name));
     let clock = std::time::Instant::now();
@@ -341,6 +397,23 @@ pub fn main() -> ExitCode {
             None => study_command(&a.study, a.out.clone(), a.quiet),
         },
         Some(Command::Report(a)) => merge_command(None, &a.dirs, a.out.clone()),
+        Some(Command::Stress(a)) => {
+            let plan = StressPlan {
+                variants: if a.variant.is_empty() {
+                    StressPlan::study(1).variants
+                } else {
+                    a.variant.clone()
+                },
+                cases: vec![a.case.clone()],
+                resolution: a.resolution,
+                jobs: a.jobs.unwrap_or_else(default_jobs),
+            };
+            let out = a
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("report").join(format!("stress-{}", a.case)));
+            stress_command(&plan, &a.case, &out, a.quiet)
+        }
         Some(Command::Recommend(a)) => crate::study::read_results(&a.results)
             .and_then(|rows| {
                 crate::recommend::recommend_text(

@@ -258,7 +258,12 @@ pub fn slug(s: &str) -> String {
 }
 
 /// Columns `x` and `y` of a curve file.
-fn read_curve(path: &Path, x: &str, y: &str, last_time_only: bool) -> Option<Vec<(f64, f64)>> {
+pub(crate) fn read_curve(
+    path: &Path,
+    x: &str,
+    y: &str,
+    last_time_only: bool,
+) -> Option<Vec<(f64, f64)>> {
     let t = Table::parse(&std::fs::read_to_string(path).ok()?).ok()?;
     let col = |n: &str| t.headers.iter().position(|h| h == n);
     let (ix, iy) = (col(x)?, col(y)?);
@@ -643,7 +648,7 @@ fn table(g: &CaseGroup, best: Option<&Candidate>) -> Vec<Vec<String>> {
     rows
 }
 
-fn html_escape(s: &str) -> String {
+pub(crate) fn html_escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")

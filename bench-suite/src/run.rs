@@ -6,6 +6,7 @@
 //! the output folder. [`run`] is what `bench-suite run` calls and what a study calls per run.
 
 use crate::cases::{self, json, AnyCase, Case, CaseInfo, Outcome};
+use crate::history::History;
 use crate::params::Params;
 use crate::variants;
 use anyhow::{ensure, Context, Result};
@@ -25,8 +26,9 @@ pub const CHECKPOINT_FRACTION: f64 = 0.02;
 /// A run has reached `t_end` when its time is within this of it.
 pub const END_TOLERANCE: f64 = 1e-12;
 /// Files a run writes whatever the case; removed first so that a rerun leaves no stale one.
-pub const RUN_FILES: [&str; 5] = [
+pub const RUN_FILES: [&str; 6] = [
     "summary.json",
+    crate::history::FILE,
     "final.vtp",
     "final.csv",
     "last_good.vtp",
@@ -262,9 +264,11 @@ pub fn run_with<const D: usize>(
 
     let bar = progress_bar(req.progress, t_end);
     let mut observe_s = 0.0;
+    let mut history = History::new(scene.rho0, scene.physics.gravity, scene.u_ref);
     let mut observe = |solver: &dyn Solver<D>, observer: &mut Box<dyn cases::Observer<D>>| {
         let t0 = Instant::now();
         observer.record(solver);
+        history.record(solver.fields().fluid, solver.time());
         observe_s += t0.elapsed().as_secs_f64();
     };
     observe(solver.as_ref(), &mut observer);
@@ -350,6 +354,11 @@ pub fn run_with<const D: usize>(
     for c in &outcome.curves {
         write_columns(&dir.join(c.file), c.header, &c.rows)?;
     }
+    write_columns(
+        &dir.join(crate::history::FILE),
+        &crate::history::HEADER,
+        history.rows(),
+    )?;
 
     let steps = solver.steps();
     let particles = scene.fluid.len();
@@ -379,6 +388,11 @@ pub fn run_with<const D: usize>(
     }
     if stats.iterations > 0 {
         all_params.insert("linear_iterations".into(), stats.iterations.into());
+    }
+    if let Some(drifts) = history.drifts() {
+        for (k, v) in crate::history::DRIFT_KEYS.into_iter().zip(drifts) {
+            all_params.insert(k.to_string(), json(v));
+        }
     }
     for (k, v) in solver.run_stats() {
         all_params.insert(k.to_string(), json(v));

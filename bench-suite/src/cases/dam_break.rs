@@ -17,7 +17,8 @@
 //! distance from the n^2 = 2 front, not an error.
 
 use super::{
-    json_values, open_tank, surface_level, Case, CaseInfo, Curve, Observer, Outcome, Setup,
+    jitter, json_values, open_tank, perturb, surface_level, Case, CaseInfo, Curve, Observer,
+    Outcome, Setup, PERTURB_PARAM,
 };
 use crate::metrics::rms_against;
 use crate::params::{ParamSpec, Params};
@@ -62,6 +63,7 @@ const PARAMS: &[ParamSpec] = &[
         default: "0",
         help: "kinematic viscosity (m^2/s); 0: inviscid, the method's stabilisation only",
     },
+    PERTURB_PARAM,
 ];
 
 static INFO: CaseInfo = CaseInfo {
@@ -243,7 +245,8 @@ impl Case<2> for DamBreak {
         let length = TANK_LENGTH * A;
         // Walls twice the column high: the run-up on the right wall stays inside.
         let height = 2.0 * column;
-        let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(A, column), dx);
+        let mut pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(A, column), dx);
+        jitter(&mut pts, perturb(params)?, dx, None);
         let fluid = fluid_from_positions(
             &pts,
             dx,

@@ -1,8 +1,8 @@
 //! hydrostatic: water at rest in an open tank must stay at rest with `p = rho0 g (H - y)`.
 
 use super::{
-    json_values, metric_map, open_tank, surface_level, Case, CaseInfo, Curve, Observer, Outcome,
-    Setup,
+    jitter, json_values, metric_map, open_tank, perturb, surface_level, Case, CaseInfo, Curve,
+    Observer, Outcome, Setup, PERTURB_PARAM,
 };
 use crate::metrics::ErrorNorms;
 use crate::params::{ParamSpec, Params};
@@ -25,11 +25,14 @@ pub const TANK_HEIGHT: f64 = 1.0;
 /// Where the pressure profile is probed.
 pub const PROBE_X: f64 = 1.0;
 
-const PARAMS: &[ParamSpec] = &[ParamSpec {
-    name: "depth",
-    default: "0.9",
-    help: "water depth H (m)",
-}];
+const PARAMS: &[ParamSpec] = &[
+    ParamSpec {
+        name: "depth",
+        default: "0.9",
+        help: "water depth H (m)",
+    },
+    PERTURB_PARAM,
+];
 
 static INFO: CaseInfo = CaseInfo {
     name: "hydrostatic",
@@ -90,7 +93,8 @@ impl Case<2> for Hydrostatic {
         // The width is a whole number of spacings so that the walls sit on the fluid lattice.
         let width = (TANK_WIDTH / dx).round() * dx;
         let height = (TANK_HEIGHT / dx).round() * dx;
-        let pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(width, depth), dx);
+        let mut pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(width, depth), dx);
+        jitter(&mut pts, perturb(params)?, dx, None);
         let fluid = fluid_from_positions(
             &pts,
             dx,

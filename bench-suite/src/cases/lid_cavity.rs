@@ -5,7 +5,10 @@
 //! wcsph default options: `hdx=1.5`, no shifting (measured figures in
 //! [`LidCavity::default_options`]).
 
-use super::{box_walls, json_values, sample_line, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{
+    box_walls, jitter, json_values, perturb, sample_line, Case, CaseInfo, Curve, Observer, Outcome,
+    Setup, PERTURB_PARAM,
+};
 use crate::metrics::{linear_fit, rms_against};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, GHIA_RE1000_U, GHIA_RE1000_V, GHIA_RE100_U, GHIA_RE100_V};
@@ -41,6 +44,7 @@ const PARAMS: &[ParamSpec] = &[
         default: "0",
         help: "background pressure",
     },
+    PERTURB_PARAM,
 ];
 
 static INFO: CaseInfo = CaseInfo {
@@ -116,13 +120,9 @@ impl Case<2> for LidCavity {
         let dx = 1.0 / resolution as f64;
         let nu = U / re;
         let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0));
-        let fluid = fluid_from_positions(
-            &lattice_box(lo, hi, dx),
-            dx,
-            RHO0,
-            |_| Vector::zeros(),
-            |_| pb,
-        );
+        let mut pts = lattice_box(lo, hi, dx);
+        jitter(&mut pts, perturb(params)?, dx, None);
+        let fluid = fluid_from_positions(&pts, dx, RHO0, |_| Vector::zeros(), |_| pb);
         let walls = box_walls(lo, hi, dx, RHO0, [[true, true], [true, true]], |x| {
             if x[1] > 1.0 {
                 Vector::<2>::new(U, 0.0)

@@ -23,6 +23,7 @@ pub mod standing_wave;
 pub mod taylor_green;
 
 use crate::params::{ParamSpec, Params};
+use crate::rng::SplitMix64;
 use anyhow::{bail, Result};
 use sph_core::geometry::{layers_for_support, WallSides};
 use sph_core::solver::Probe;
@@ -195,6 +196,48 @@ pub fn find(name: &str) -> Result<AnyCase> {
     }
     let known: Vec<_> = CASES.iter().map(|c| c.info().name).collect();
     bail!("unknown case '{name}' (known: {})", known.join(", "))
+}
+
+/// Seed of the lattice jitter (`--set perturb=F`), the same for every case.
+pub const PERTURB_SEED: u64 = 20_120_612;
+
+/// The `perturb` parameter of the cases that take a jittered lattice (CASES.md, taylor-green;
+/// the stress tests' disorder test sets it on every core case).
+pub const PERTURB_PARAM: ParamSpec = ParamSpec {
+    name: "perturb",
+    default: "0",
+    help: "lattice jitter, a fraction of dx (fixed seed)",
+};
+
+/// Jitters lattice points by `perturb dx`: each component moves by a uniform amount in
+/// `[-perturb dx / 2, perturb dx / 2)` ([`PERTURB_SEED`], points in order, axes in order).
+/// With `wrap = Some((lo, hi))` the points are wrapped into `[lo, hi)` (periodic axes); a
+/// block of fluid in a tank needs none: with `perturb <= 1` a point moves less than half a
+/// spacing, so it stays on its side of a wall half a spacing away.
+pub fn jitter<const D: usize>(
+    pts: &mut [Vector<D>],
+    perturb: f64,
+    dx: f64,
+    wrap: Option<(Vector<D>, Vector<D>)>,
+) {
+    if perturb <= 0.0 {
+        return;
+    }
+    let mut rng = SplitMix64::new(PERTURB_SEED);
+    for p in pts {
+        for a in 0..D {
+            let moved = p[a] + perturb * dx * (rng.next_f64() - 0.5);
+            p[a] = match wrap {
+                Some((lo, hi)) => lo[a] + (moved - lo[a]).rem_euclid(hi[a] - lo[a]),
+                None => moved,
+            };
+        }
+    }
+}
+
+/// The `perturb` value of a case's parameters, checked to lie in `[0, 1]`.
+pub fn perturb(params: &Params) -> Result<f64> {
+    params.f64_in(PERTURB_PARAM.name, 0.0, 1.0)
 }
 
 /// Largest kernel support the wall layers must fill, in units of dx: quintic spline (3h) at

@@ -11,10 +11,12 @@
 //! 0.026 with 0.5, 0.048 with 1, 0.25 with 5). PySPH's `rho0 c0^2` is meant for the
 //! transport-velocity formulation.
 
-use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{
+    jitter, json_values, metric_map, perturb, Case, CaseInfo, Curve, Observer, Outcome, Setup,
+    PERTURB_PARAM,
+};
 use crate::metrics::{weighted_mean, ErrorNorms};
 use crate::params::{ParamSpec, Params};
-use crate::rng::SplitMix64;
 use anyhow::Result;
 use sph_core::diagnostics::integrals;
 use sph_core::geometry::lattice_box;
@@ -31,8 +33,6 @@ pub const U: f64 = 1.0;
 pub const C0: f64 = 10.0 * U;
 /// End time.
 pub const T_END: f64 = 2.0;
-/// Seed of the lattice jitter.
-pub const PERTURB_SEED: u64 = 20_120_612;
 
 const PARAMS: &[ParamSpec] = &[
     ParamSpec {
@@ -40,11 +40,7 @@ const PARAMS: &[ParamSpec] = &[
         default: "100",
         help: "Reynolds number U L / nu",
     },
-    ParamSpec {
-        name: "perturb",
-        default: "0",
-        help: "lattice jitter, a fraction of dx (fixed seed)",
-    },
+    PERTURB_PARAM,
     ParamSpec {
         name: "pb",
         default: "0",
@@ -150,19 +146,13 @@ pub fn errors(fluid: &ParticleSet<2>, t: f64, exact: &Exact) -> Errors {
     }
 }
 
-/// Lattice of `n x n` cell-centred points on the unit square, jittered by `perturb dx` (each
-/// component uniform in `[-perturb dx / 2, perturb dx / 2)`, fixed seed) and wrapped into it.
+/// Lattice of `n x n` cell-centred points on the unit square, jittered by `perturb dx`
+/// ([`jitter`]) and wrapped into it.
 pub fn positions(n: usize, perturb: f64) -> Vec<Vector<2>> {
     let dx = 1.0 / n as f64;
-    let mut pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0), dx);
-    if perturb > 0.0 {
-        let mut rng = SplitMix64::new(PERTURB_SEED);
-        for p in &mut pts {
-            for a in 0..2 {
-                p[a] = (p[a] + perturb * dx * (rng.next_f64() - 0.5)).rem_euclid(1.0);
-            }
-        }
-    }
+    let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(1.0, 1.0));
+    let mut pts = lattice_box(lo, hi, dx);
+    jitter(&mut pts, perturb, dx, Some((lo, hi)));
     pts
 }
 
@@ -183,7 +173,7 @@ impl Case<2> for TaylorGreen {
 
     fn setup(&self, params: &Params, resolution: usize) -> Result<Setup<2>> {
         let re = params.f64_in("re", 1e-6, 1e12)?;
-        let perturb = params.f64_in("perturb", 0.0, 1.0)?;
+        let perturb = perturb(params)?;
         let pb = params.f64_in("pb", 0.0, 1e12)?;
         anyhow::ensure!(
             resolution >= 4,
@@ -265,6 +255,7 @@ impl Observer<2> for DecayObserver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::rng::SplitMix64;
 
     /// Navier-Stokes residuals of the exact field by central differences.
     #[test]
