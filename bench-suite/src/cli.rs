@@ -129,11 +129,12 @@ pub struct RecommendArgs {
 /// Arguments of `bench-suite run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Case name (see `bench-suite list`).
-    pub case: String,
+    /// Case name (see `bench-suite list`); not with `--resume`.
+    #[arg(required_unless_present = "resume")]
+    pub case: Option<String>,
     /// Method: wcsph, isph, sph-ale, fvpm.
-    #[arg(long)]
-    pub variant: String,
+    #[arg(long, required_unless_present = "resume")]
+    pub variant: Option<String>,
     /// Particles across the case's reference length (see `list`).
     #[arg(long)]
     pub resolution: Option<usize>,
@@ -155,20 +156,52 @@ pub struct RunArgs {
     /// No progress bar and no messages on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Keep a checkpoint in the output folder every this much simulated time (written
+    /// atomically; Ctrl-C also writes one).
+    #[arg(long, value_name = "T")]
+    pub checkpoint_every: Option<f64>,
+    /// Stop with a checkpoint once the simulated time reaches T (as Ctrl-C would).
+    #[arg(long, value_name = "T")]
+    pub stop_at: Option<f64>,
+    /// Continue the run in DIR from its last checkpoint (the case, variant and options are
+    /// those it was started with).
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["case", "variant", "resolution", "set", "opt", "t_end", "out"])]
+    pub resume: Option<PathBuf>,
 }
 
 impl RunArgs {
     /// The runner request of these arguments.
     pub fn request(&self) -> Result<RunRequest> {
+        for (flag, v) in [
+            ("--checkpoint-every", self.checkpoint_every),
+            ("--stop-at", self.stop_at),
+        ] {
+            if let Some(t) = v {
+                anyhow::ensure!(
+                    t > 0.0 && t.is_finite(),
+                    "{flag} must be a positive time, got {t}"
+                );
+            }
+        }
+        if let Some(dir) = &self.resume {
+            let mut req = RunRequest::resuming(dir)?;
+            req.progress = !self.quiet;
+            req.stop_at = self.stop_at;
+            req.checkpoint_every = self.checkpoint_every.or(req.checkpoint_every);
+            return Ok(req);
+        }
         Ok(RunRequest {
-            case: self.case.clone(),
-            variant: self.variant.clone(),
+            case: self.case.clone().unwrap_or_default(),
+            variant: self.variant.clone().unwrap_or_default(),
             resolution: self.resolution,
             set: parse_pairs(&self.set)?,
             options: parse_pairs(&self.opt)?,
             t_end: self.t_end,
             out: self.out.clone(),
             progress: !self.quiet,
+            checkpoint_every: self.checkpoint_every,
+            stop_at: self.stop_at,
+            resume: false,
         })
     }
 }
@@ -254,7 +287,14 @@ fn run_command(args: &RunArgs) -> Result<ExitCode> {
     if !args.quiet {
         eprintln!("bench-suite: {} with {} ...", req.case, req.variant);
     }
-    let out = run::run(&req)?;
+    let out = match run::run(&req) {
+        Ok(out) => out,
+        Err(e) if e.is::<run::Interrupted>() => {
+            eprintln!("bench-suite: {e}");
+            return Ok(ExitCode::from(130));
+        }
+        Err(e) => return Err(e),
+    };
     if args.json {
         println!("{}", serde_json::to_string(&out.summary)?);
     } else {
@@ -377,6 +417,9 @@ fn merge_command(given: Option<&str>, dirs: &[PathBuf], out: Option<PathBuf>) ->
 /// Runs the command line; errors go to stderr with exit code 1, an unstable run exits with 2.
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = run::install_interrupt_handler() {
+        eprintln!("warning: {e:#}; Ctrl-C will stop runs without a checkpoint");
+    }
     let result = match &cli.command {
         Some(Command::List(ListArgs { variant: None })) => {
             print!("{}", list_text());

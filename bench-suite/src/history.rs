@@ -82,6 +82,20 @@ impl<const D: usize> History<D> {
         ]);
     }
 
+    /// Takes back the rows of [`rows`](Self::rows) (a resumed run), with the fluid it goes on
+    /// from.
+    pub fn load(&mut self, rows: Vec<Vec<f64>>, fluid: &ParticleSet<D>) -> anyhow::Result<()> {
+        self.rows = rows
+            .into_iter()
+            .map(|r| {
+                <[f64; 10]>::try_from(r.as_slice())
+                    .map_err(|_| anyhow::anyhow!("a history row of {} numbers, not 10", r.len()))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        self.mass = fluid.m.iter().sum();
+        Ok(())
+    }
+
     /// The rows, for `integrals.csv`.
     pub fn rows(&self) -> Vec<Vec<f64>> {
         self.rows.iter().map(|r| r.to_vec()).collect()

@@ -10,10 +10,13 @@ use crate::history::History;
 use crate::params::Params;
 use crate::variants;
 use anyhow::{ensure, Context, Result};
+use serde::{Deserialize, Serialize};
+use sph_core::io::Checkpoint;
 use sph_core::io::{write_columns, write_snapshot_csv, write_vtp};
 use sph_core::{OptionMap, ParticleKind, Scene, Solver};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 pub use crate::cases::CURVE_SAMPLES;
@@ -35,8 +38,59 @@ pub const RUN_FILES: [&str; 6] = [
     "last_good.ckpt",
 ];
 
+/// The checkpoint a run keeps with `--checkpoint-every`, at `--stop-at` and on Ctrl-C (written
+/// to a temporary file, then renamed over the old one: never half written), from which
+/// `--resume` continues.
+pub const CHECKPOINT_FILE: &str = "checkpoint.ckpt";
+/// The request of a run, written when it starts, so that `--resume DIR` knows what it was.
+pub const REQUEST_FILE: &str = "request.json";
+
+/// Set by the Ctrl-C handler ([`install_interrupt_handler`]); a run checks it after each
+/// step, writes its checkpoint and stops.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Makes Ctrl-C (SIGINT, SIGTERM) stop runs cleanly: the run in progress writes its
+/// checkpoint and returns [`Interrupted`]; a study or stress sweep stops after it.
+pub fn install_interrupt_handler() -> Result<()> {
+    ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            // A second Ctrl-C: the user wants out now.
+            std::process::exit(130);
+        }
+        eprintln!(
+            "\nbench-suite: interrupted; writing a checkpoint (Ctrl-C again to quit at once)"
+        );
+    })
+    .context("installing the Ctrl-C handler")
+}
+
+/// Whether an interruption was asked for.
+pub fn interrupt_requested() -> bool {
+    INTERRUPTED.load(Ordering::SeqCst)
+}
+
+/// Asks running runs to stop as Ctrl-C does (tests, embedding programs).
+pub fn request_interrupt() {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+/// A run that stopped before `t_end` and left a checkpoint to resume from: on Ctrl-C or at
+/// `--stop-at`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("the run stopped at t = {time:e} (step {step}), before its end {t_end:e}; its checkpoint is {}: continue with `bench-suite run --resume {}`", .dir.join(CHECKPOINT_FILE).display(), .dir.display())]
+pub struct Interrupted {
+    /// Time reached.
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// The run's end time.
+    pub t_end: f64,
+    /// The run folder.
+    pub dir: PathBuf,
+}
+
 /// What to run.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunRequest {
     /// Case name.
     pub case: String,
@@ -54,6 +108,34 @@ pub struct RunRequest {
     pub out: Option<PathBuf>,
     /// Whether to draw a progress bar on stderr (only drawn when stderr is a terminal).
     pub progress: bool,
+    /// Keep a checkpoint every this much simulated time (`--checkpoint-every`).
+    #[serde(default)]
+    pub checkpoint_every: Option<f64>,
+    /// Stop with a checkpoint once the time reaches this (`--stop-at`), as Ctrl-C would.
+    #[serde(default)]
+    pub stop_at: Option<f64>,
+    /// Continue from the checkpoint in the output folder instead of starting afresh.
+    #[serde(default)]
+    pub resume: bool,
+}
+
+impl RunRequest {
+    /// The request a run folder was started with (its [`REQUEST_FILE`]), set to resume there.
+    pub fn resuming(dir: &Path) -> Result<Self> {
+        let path = dir.join(REQUEST_FILE);
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!(
+                "--resume {}: no {REQUEST_FILE} there (not a run folder, or a run from before checkpoints)",
+                dir.display()
+            )
+        })?;
+        let mut req: RunRequest =
+            serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?;
+        req.out = Some(dir.to_path_buf());
+        req.resume = true;
+        req.stop_at = None;
+        Ok(req)
+    }
 }
 
 /// A finished run: its summary and where its files are.
@@ -191,6 +273,98 @@ struct StepStats {
     iterations: u64,
 }
 
+/// What the runner carries from step to step besides the solver and the observer: kept in
+/// a checkpoint (as `runner.*` values) so that a resumed run records and reports as an
+/// uninterrupted one.
+#[derive(Clone, Copy, Debug)]
+struct Loop {
+    next_sample: f64,
+    last_recorded: f64,
+    next_checkpoint: f64,
+    wall_s: f64,
+    observe_s: f64,
+    stats: StepStats,
+}
+
+const LOOP_KEYS: [&str; 8] = [
+    "runner.next_sample",
+    "runner.last_recorded",
+    "runner.next_checkpoint",
+    "runner.wall_s",
+    "runner.observe_s",
+    "runner.dt_min",
+    "runner.dt_max",
+    "runner.iterations",
+];
+/// Prefix of the observer's tables in a checkpoint.
+const OBSERVER_PREFIX: &str = "observer.";
+/// The history's table in a checkpoint.
+const HISTORY_KEY: &str = "runner.history";
+
+impl Loop {
+    fn values(&self) -> [f64; 8] {
+        [
+            self.next_sample,
+            self.last_recorded,
+            self.next_checkpoint,
+            self.wall_s,
+            self.observe_s,
+            self.stats.dt_min,
+            self.stats.dt_max,
+            self.stats.iterations as f64,
+        ]
+    }
+
+    fn from_checkpoint<const D: usize>(cp: &Checkpoint<D>) -> Result<Self> {
+        let mut v = [0.0; 8];
+        for (slot, key) in v.iter_mut().zip(LOOP_KEYS) {
+            *slot = cp.value(key).with_context(|| {
+                format!("the checkpoint has no '{key}': it was not written by the runner")
+            })?;
+        }
+        Ok(Self {
+            next_sample: v[0],
+            last_recorded: v[1],
+            next_checkpoint: v[2],
+            wall_s: v[3],
+            observe_s: v[4],
+            stats: StepStats {
+                dt_min: v[5],
+                dt_max: v[6],
+                iterations: v[7] as u64,
+            },
+        })
+    }
+}
+
+/// Writes the solver's checkpoint with the runner's loop, the observer's tables and the
+/// history, atomically (a temporary file renamed over the old one).
+fn write_checkpoint<const D: usize>(
+    dir: &Path,
+    solver: &dyn Solver<D>,
+    state: &Loop,
+    observer: &dyn cases::Observer<D>,
+    history: &History<D>,
+) -> Result<()> {
+    let mut cp = solver.checkpoint();
+    cp.values.extend(
+        LOOP_KEYS
+            .iter()
+            .zip(state.values())
+            .map(|(k, v)| (k.to_string(), v)),
+    );
+    for (name, a) in observer.save() {
+        cp.arrays.push((format!("{OBSERVER_PREFIX}{name}"), a));
+    }
+    let (_, h) = cases::pack_rows(HISTORY_KEY, &history.rows());
+    cp.arrays.push((HISTORY_KEY.to_string(), h));
+    let tmp = dir.join(format!("{CHECKPOINT_FILE}.tmp"));
+    cp.write(&tmp)?;
+    std::fs::rename(&tmp, dir.join(CHECKPOINT_FILE))
+        .with_context(|| format!("renaming {} into place", tmp.display()))?;
+    Ok(())
+}
+
 impl Default for StepStats {
     fn default() -> Self {
         Self {
@@ -255,7 +429,8 @@ pub fn run_with<const D: usize>(
     std::fs::write(&probe, b"")
         .and_then(|()| std::fs::remove_file(&probe))
         .with_context(|| format!("the output folder {} is not writable", dir.display()))?;
-    for f in RUN_FILES {
+    let stale = (!req.resume).then_some(CHECKPOINT_FILE);
+    for f in RUN_FILES.into_iter().chain(stale) {
         let p = dir.join(f);
         if p.exists() {
             std::fs::remove_file(&p).with_context(|| format!("removing stale {}", p.display()))?;
@@ -263,28 +438,64 @@ pub fn run_with<const D: usize>(
     }
 
     let bar = progress_bar(req.progress, t_end);
-    let mut observe_s = 0.0;
     let mut history = History::new(scene.rho0, scene.physics.gravity, scene.u_ref);
-    let mut observe = |solver: &dyn Solver<D>, observer: &mut Box<dyn cases::Observer<D>>| {
-        let t0 = Instant::now();
-        observer.record(solver);
-        history.record(solver.fields().fluid, solver.time());
-        observe_s += t0.elapsed().as_secs_f64();
-    };
-    observe(solver.as_ref(), &mut observer);
     let sample_dt = t_end / observer.samples().max(1) as f64;
-    let mut next_sample = sample_dt;
-    let mut last_recorded = solver.time();
+    let checkpoint_dt = req.checkpoint_every.filter(|&c| c > 0.0);
+    let mut state = if req.resume {
+        let path = dir.join(CHECKPOINT_FILE);
+        ensure!(
+            path.exists(),
+            "--resume {}: no {CHECKPOINT_FILE} there: the run finished (its summary.json says \
+             how) or stopped before its first checkpoint",
+            dir.display()
+        );
+        let cp = Checkpoint::<D>::read(&path)
+            .with_context(|| format!("--resume: reading {}", path.display()))?;
+        solver
+            .restore(&cp)
+            .with_context(|| format!("--resume: {} does not fit this run", path.display()))?;
+        let state = Loop::from_checkpoint(&cp)?;
+        let tables: cases::ObserverState = cp
+            .arrays
+            .iter()
+            .filter_map(|(n, a)| Some((n.strip_prefix(OBSERVER_PREFIX)?.to_string(), a.clone())))
+            .collect();
+        observer
+            .load(&tables)
+            .context("--resume: the observer's records")?;
+        let saved = vec![(
+            HISTORY_KEY.to_string(),
+            cp.array(HISTORY_KEY).unwrap_or(&[0.0]).to_vec(),
+        )];
+        history.load(
+            cases::unpack_rows(&saved, HISTORY_KEY)?,
+            solver.fields().fluid,
+        )?;
+        state
+    } else {
+        let mut state = Loop {
+            next_sample: sample_dt,
+            last_recorded: solver.time(),
+            next_checkpoint: checkpoint_dt.unwrap_or(f64::INFINITY),
+            wall_s: 0.0,
+            observe_s: 0.0,
+            stats: StepStats::default(),
+        };
+        observe(solver.as_ref(), observer.as_mut(), &mut history, &mut state);
+        state
+    };
+    if !req.resume {
+        std::fs::write(dir.join(REQUEST_FILE), serde_json::to_string_pretty(req)?)
+            .with_context(|| format!("writing {}", dir.join(REQUEST_FILE).display()))?;
+    }
     let mut last_good = solver.checkpoint();
-    let mut wall_s = 0.0;
-    let mut stats = StepStats::default();
     let mut failure = None;
     let mut stopped_early = false;
 
     while solver.time() < t_end - END_TOLERANCE {
         let t0 = Instant::now();
         let step = solver.step();
-        wall_s += t0.elapsed().as_secs_f64();
+        state.wall_s += t0.elapsed().as_secs_f64();
         match step {
             Ok(info) if !(info.dt > 0.0 && info.dt.is_finite()) => {
                 failure = Some(format!(
@@ -295,9 +506,9 @@ pub fn run_with<const D: usize>(
                 break;
             }
             Ok(info) => {
-                stats.dt_min = stats.dt_min.min(info.dt);
-                stats.dt_max = stats.dt_max.max(info.dt);
-                stats.iterations += u64::from(info.iterations);
+                state.stats.dt_min = state.stats.dt_min.min(info.dt);
+                state.stats.dt_max = state.stats.dt_max.max(info.dt);
+                state.stats.iterations += u64::from(info.iterations);
             }
             Err(e) => {
                 failure = Some(e.to_string());
@@ -305,11 +516,11 @@ pub fn run_with<const D: usize>(
             }
         }
         let t = solver.time();
-        if t >= next_sample {
-            observe(solver.as_ref(), &mut observer);
-            last_recorded = t;
-            while next_sample <= t {
-                next_sample += sample_dt;
+        if t >= state.next_sample {
+            observe(solver.as_ref(), observer.as_mut(), &mut history, &mut state);
+            state.last_recorded = t;
+            while state.next_sample <= t {
+                state.next_sample += sample_dt;
             }
             if observer.should_stop(solver.as_ref()) {
                 stopped_early = true;
@@ -320,6 +531,29 @@ pub fn run_with<const D: usize>(
             || t >= last_good.time + CHECKPOINT_FRACTION * t_end
         {
             last_good = solver.checkpoint();
+        }
+        let stop_here = req.stop_at.is_some_and(|s| t >= s) || interrupt_requested();
+        let due = checkpoint_dt.is_some_and(|every| {
+            let due = t >= state.next_checkpoint;
+            while state.next_checkpoint <= t {
+                state.next_checkpoint += every;
+            }
+            due
+        });
+        if due || stop_here {
+            write_checkpoint(&dir, solver.as_ref(), &state, observer.as_ref(), &history)?;
+        }
+        if stop_here && t < t_end - END_TOLERANCE {
+            if let Some(b) = &bar {
+                b.finish_and_clear();
+            }
+            return Err(Interrupted {
+                time: t,
+                step: solver.steps(),
+                t_end,
+                dir: dir.clone(),
+            }
+            .into());
         }
         if let Some(b) = &bar {
             b.set_position((t / t_end * 1000.0).min(1000.0) as u64);
@@ -339,8 +573,8 @@ pub fn run_with<const D: usize>(
         last_good.write(&dir.join("last_good.ckpt"))?;
         observer.finish(None)
     } else {
-        if solver.time() > last_recorded {
-            observe(solver.as_ref(), &mut observer);
+        if solver.time() > state.last_recorded {
+            observe(solver.as_ref(), observer.as_mut(), &mut history, &mut state);
         }
         let f = solver.fields();
         let sets = [
@@ -368,12 +602,19 @@ pub fn run_with<const D: usize>(
     let run_values = [
         ("h", h),
         ("dt_bound", dt_bound(&scene, h)),
-        ("dt_min", if steps > 0 { stats.dt_min } else { f64::NAN }),
-        ("dt_max", stats.dt_max),
+        (
+            "dt_min",
+            if steps > 0 {
+                state.stats.dt_min
+            } else {
+                f64::NAN
+            },
+        ),
+        ("dt_max", state.stats.dt_max),
         ("dt_mean", solver.time() / steps.max(1) as f64),
         ("t_reached", solver.time()),
         ("setup_s", setup_s),
-        ("observe_s", observe_s),
+        ("observe_s", state.observe_s),
     ];
     all_params.extend(
         run_values
@@ -381,13 +622,17 @@ pub fn run_with<const D: usize>(
             .map(|(k, v)| (k.to_string(), json(v))),
     );
     all_params.insert("wall_particles".into(), scene.walls.len().into());
+    // The velocity scale of the history's drifts.
+    all_params
+        .entry("u_ref".to_string())
+        .or_insert_with(|| json(scene.u_ref));
     all_params.insert("stopped_early".into(), stopped_early.into());
     if failure.is_some() {
         all_params.insert("last_good_t".into(), json(last_good.time));
         all_params.insert("last_good_step".into(), last_good.step.into());
     }
-    if stats.iterations > 0 {
-        all_params.insert("linear_iterations".into(), stats.iterations.into());
+    if state.stats.iterations > 0 {
+        all_params.insert("linear_iterations".into(), state.stats.iterations.into());
     }
     if let Some(drifts) = history.drifts() {
         for (k, v) in crate::history::DRIFT_KEYS.into_iter().zip(drifts) {
@@ -406,9 +651,9 @@ pub fn run_with<const D: usize>(
         particles,
         steps,
         t_end,
-        wall_s,
-        updates_per_s: if wall_s > 0.0 {
-            particles as f64 * steps as f64 / wall_s
+        wall_s: state.wall_s,
+        updates_per_s: if state.wall_s > 0.0 {
+            particles as f64 * steps as f64 / state.wall_s
         } else {
             0.0
         },
@@ -428,6 +673,19 @@ pub fn run_with<const D: usize>(
         summary,
         out_dir: dir,
     })
+}
+
+/// Records the solver's state with the observer and the history, timed.
+fn observe<const D: usize>(
+    solver: &dyn Solver<D>,
+    observer: &mut dyn cases::Observer<D>,
+    history: &mut History<D>,
+    state: &mut Loop,
+) {
+    let t0 = Instant::now();
+    observer.record(solver);
+    history.record(solver.fields().fluid, solver.time());
+    state.observe_s += t0.elapsed().as_secs_f64();
 }
 
 fn progress_bar(wanted: bool, t_end: f64) -> Option<indicatif::ProgressBar> {

@@ -125,7 +125,10 @@ fn which(a: &Study, b: &Study) -> String {
 pub fn run_shard(study: &Study, shard: Shard, out: &Path, quiet: bool) -> Result<Vec<RunRecord>> {
     claim_folder(study, out)?;
     let plan = study.plan(out);
-    Ok(study::run_all(&shard.pick(&plan), quiet))
+    let picked = shard.pick(&plan);
+    let records = study::run_all(&picked, quiet);
+    study::stop_if_interrupted(records.len(), picked.len())?;
+    Ok(records)
 }
 
 /// The study of a merge: the one given, or the one that every shard folder names; shard

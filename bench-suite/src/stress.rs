@@ -108,11 +108,11 @@ impl Test {
 /// The stress resolution of each case: small enough that the whole study fits in 30 minutes
 /// on two cores, large enough that each case still resolves its flow.
 pub const RESOLUTIONS: &[(&str, usize)] = &[
-    ("taylor-green", 20),
-    ("lid-cavity", 20),
-    ("hydrostatic", 12),
-    ("dam-break", 12),
-    ("rotating-square", 20),
+    ("taylor-green", 30),
+    ("lid-cavity", 30),
+    ("hydrostatic", 16),
+    ("dam-break", 20),
+    ("rotating-square", 30),
 ];
 
 /// One row of `stability.csv`.
@@ -280,6 +280,7 @@ fn planned(
             t_end,
             out: Some(dir),
             progress: false,
+            ..Default::default()
         },
     }
 }
@@ -483,6 +484,20 @@ fn single_row(test: Test, parameter: &str, run: &PlannedRun) -> StressRow {
                 metrics.insert(k.trim_start_matches("history_").to_string(), v);
             }
         }
+        // The largest speed once the case's own end time is past: the long run's part,
+        // without the start-up transient.
+        let u_ref = s.params.get("u_ref").and_then(|v| v.as_f64());
+        let t_case = s.t_end / LONG_RUN_FACTOR;
+        let curve =
+            crate::report::read_curve(&r.dir.join(crate::history::FILE), "t", "max_speed", false);
+        if let (Some(u), Some(curve)) = (u_ref.filter(|u| *u > 0.0), curve) {
+            let late = curve
+                .iter()
+                .filter(|(t, _)| *t >= t_case)
+                .map(|(_, v)| v / u)
+                .fold(f64::NAN, f64::max);
+            metrics.insert("max_speed_after_case_t_end".into(), late);
+        }
         if r.case == "hydrostatic" {
             if let Some(&v) = metrics.get("max_speed") {
                 metrics.insert(
@@ -631,6 +646,9 @@ pub fn run_tasks(tasks: &[Task], jobs: usize, quiet: bool) -> Result<Vec<StressR
                     .build()
                     .context("building a one-thread pool for a stress run")?;
                 loop {
+                    if run::interrupt_requested() {
+                        return Ok(());
+                    }
                     let k = next.fetch_add(1, Ordering::SeqCst);
                     let Some(task) = tasks.get(k) else {
                         return Ok(());
@@ -670,9 +688,10 @@ pub fn run_tasks(tasks: &[Task], jobs: usize, quiet: bool) -> Result<Vec<StressR
     if let Some(b) = bar {
         b.finish_and_clear();
     }
+    let rows = rows.into_inner().expect("a stress worker panicked");
+    let done = rows.iter().filter(|r| r.is_some()).count();
+    crate::study::stop_if_interrupted(done, tasks.len())?;
     Ok(rows
-        .into_inner()
-        .expect("a stress worker panicked")
         .into_iter()
         .map(|r| r.expect("every task ran"))
         .collect())

@@ -130,6 +130,10 @@ fn cell(row: &StressRow) -> Cell {
         },
         "long_run" => {
             let speed = m("max_speed").map_or(String::new(), |v| format!(", max speed {v:.2e}"));
+            let late = m("max_speed_after_case_t_end").map_or(String::new(), |v| {
+                format!(" ({v:.2e} after the case's t_end)")
+            });
+            let speed = format!("{speed}{late}");
             format!(
                 "E drift {:.2e}, rho drift {:.2e}{speed}",
                 m("energy_drift").unwrap_or(f64::NAN),

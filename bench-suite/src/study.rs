@@ -236,6 +236,7 @@ impl Study {
                             t_end: c.t_end,
                             out: Some(out.join("runs").join(folder)),
                             progress: false,
+                            ..Default::default()
                         },
                         case,
                         variant,
@@ -296,8 +297,15 @@ pub fn run_one(p: &PlannedRun) -> RunRecord {
             // A stale record of an earlier try; a folder where it cannot be removed or
             // written only makes the merge of shards report the run as missing.
             let _ = std::fs::remove_file(&not_started);
-            match run::run(&p.request) {
+            // A run stopped by Ctrl-C goes on from its checkpoint.
+            let mut request = p.request.clone();
+            request.resume =
+                dir.join(run::CHECKPOINT_FILE).exists() && dir.join(run::REQUEST_FILE).exists();
+            match run::run(&request) {
                 Ok(o) => o.summary,
+                Err(e) if e.is::<run::Interrupted>() => {
+                    failed_summary(&p.request, format!("{e:#}"))
+                }
                 Err(e) => {
                     let s = failed_summary(&p.request, format!("{e:#}"));
                     let _ = std::fs::create_dir_all(&dir)
@@ -322,6 +330,9 @@ pub fn run_all(plan: &[&PlannedRun], quiet: bool) -> Vec<RunRecord> {
     let clock = Instant::now();
     let mut records = Vec::with_capacity(plan.len());
     for (k, p) in plan.iter().enumerate() {
+        if run::interrupt_requested() {
+            break;
+        }
         let r = run_one(p);
         if !quiet {
             let s = &r.summary;
@@ -360,8 +371,22 @@ pub fn run_study(study: &Study, out: &Path, quiet: bool) -> Result<Vec<RunRecord
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let plan = study.plan(out);
     let records = run_all(&plan.iter().collect::<Vec<_>>(), quiet);
+    stop_if_interrupted(records.len(), plan.len())?;
     write_outputs(study, &records, out)?;
     Ok(records)
+}
+
+/// After Ctrl-C: the error that stops a study (or a shard) where it is, with how to go on.
+/// The interrupted run keeps its checkpoint, the finished ones their folders: the same
+/// command resumes.
+pub fn stop_if_interrupted(done: usize, planned: usize) -> Result<()> {
+    if run::interrupt_requested() {
+        bail!(
+            "interrupted after {done} of {planned} runs (the last one keeps its checkpoint); \
+             run the same command again to resume"
+        );
+    }
+    Ok(())
 }
 
 /// What `list` shows of the built-in studies.

@@ -2,7 +2,10 @@
 //! y = 0 and y = L, periodic in x, started from rest; its scene and the observer that
 //! compares the velocity with the case's exact transient series.
 
-use super::{box_walls, json_values, metric_map, wall_layers, Curve, Observer, Outcome, Setup};
+use super::{
+    box_walls, json_values, metric_map, pack_rows, unpack_rows, wall_layers, Curve, Observer,
+    ObserverState, Outcome, Setup,
+};
 use crate::metrics::ErrorNorms;
 use anyhow::Result;
 use sph_core::boundary::WallSlip;
@@ -163,6 +166,19 @@ impl ChannelObserver {
 }
 
 impl Observer<2> for ChannelObserver {
+    fn save(&self) -> ObserverState {
+        vec![
+            pack_rows("transient", std::slice::from_ref(&self.transient)),
+            pack_rows("profiles", &self.profiles),
+        ]
+    }
+
+    fn load(&mut self, state: &ObserverState) -> Result<()> {
+        self.transient = unpack_rows(state, "transient")?.pop().unwrap_or_default();
+        self.profiles = unpack_rows(state, "profiles")?;
+        Ok(())
+    }
+
     fn record(&mut self, solver: &dyn Solver<2>) {
         let next = self.transient.len();
         if let Some(&tau) = TRANSIENT_TIMES.get(next) {

@@ -17,8 +17,8 @@
 //! distance from the n^2 = 2 front, not an error.
 
 use super::{
-    jitter, json_values, open_tank, perturb, surface_level, Case, CaseInfo, Curve, Observer,
-    Outcome, Setup, PERTURB_PARAM,
+    jitter, json_values, open_tank, pack_rows, perturb, surface_level, unpack_rows, Case, CaseInfo,
+    Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
 };
 use crate::metrics::rms_against;
 use crate::params::{ParamSpec, Params};
@@ -330,6 +330,19 @@ struct SurgeObserver {
 }
 
 impl Observer<2> for SurgeObserver {
+    fn save(&self) -> ObserverState {
+        vec![
+            pack_rows("front", &self.front),
+            pack_rows("wall", &self.wall),
+        ]
+    }
+
+    fn load(&mut self, state: &ObserverState) -> Result<()> {
+        self.front = unpack_rows(state, "front")?;
+        self.wall = unpack_rows(state, "wall")?;
+        Ok(())
+    }
+
     fn record(&mut self, solver: &dyn Solver<2>) {
         let t = solver.time();
         let x_front = front_position(&solver.fields().fluid.x, self.dx, &mut self.grid);

@@ -2,7 +2,10 @@
 //! the right wall (Colagrossi & Landrini 2003); the wall pressure at y = 0.2 H is compared
 //! with Buchner's (2002) measurements, time scaled as `t sqrt(g / H)` (the data file's note).
 
-use super::{json_values, metric_map, open_tank, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{
+    json_values, metric_map, open_tank, pack_rows, unpack_rows, Case, CaseInfo, Curve, Observer,
+    ObserverState, Outcome, Setup,
+};
 use crate::metrics::{first_rise, moving_average, rms_against};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, BUCHNER};
@@ -148,6 +151,15 @@ struct ProbeObserver {
 }
 
 impl Observer<2> for ProbeObserver {
+    fn save(&self) -> ObserverState {
+        vec![pack_rows("rows", &self.rows)]
+    }
+
+    fn load(&mut self, state: &ObserverState) -> Result<()> {
+        self.rows = unpack_rows(state, "rows")?;
+        Ok(())
+    }
+
     fn record(&mut self, solver: &dyn Solver<2>) {
         let p = solver.probe(&self.at).map_or(0.0, |q| q.p);
         self.rows

@@ -1,8 +1,8 @@
 //! hydrostatic: water at rest in an open tank must stay at rest with `p = rho0 g (H - y)`.
 
 use super::{
-    jitter, json_values, metric_map, open_tank, perturb, surface_level, Case, CaseInfo, Curve,
-    Observer, Outcome, Setup, PERTURB_PARAM,
+    jitter, json_values, metric_map, open_tank, pack_rows, perturb, surface_level, unpack_rows,
+    Case, CaseInfo, Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
 };
 use crate::metrics::ErrorNorms;
 use crate::params::{ParamSpec, Params};
@@ -157,6 +157,15 @@ struct RestObserver {
 }
 
 impl Observer<2> for RestObserver {
+    fn save(&self) -> ObserverState {
+        vec![pack_rows("rows", &self.rows)]
+    }
+
+    fn load(&mut self, state: &ObserverState) -> Result<()> {
+        self.rows = unpack_rows(state, "rows")?;
+        Ok(())
+    }
+
     fn record(&mut self, solver: &dyn Solver<2>) {
         let t = solver.time();
         let i = integrals(solver.fields().fluid, t, RHO0, None);

@@ -85,6 +85,59 @@ pub trait Observer<const D: usize> {
     fn samples(&self) -> usize {
         CURVE_SAMPLES
     }
+    /// What the observer has recorded, for a checkpoint ([`pack_rows`]); an observer that
+    /// keeps nothing between records keeps the default.
+    fn save(&self) -> ObserverState {
+        Vec::new()
+    }
+    /// Takes back what [`save`](Self::save) gave (a resumed run goes on recording after it).
+    fn load(&mut self, _state: &ObserverState) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// What an observer has recorded: named arrays of numbers (tables packed by [`pack_rows`]).
+pub type ObserverState = Vec<(String, Vec<f64>)>;
+
+/// A table of rows of equal width as one array: the width, then the rows.
+pub fn pack_rows(name: &str, rows: &[Vec<f64>]) -> (String, Vec<f64>) {
+    let width = rows.first().map_or(0, Vec::len);
+    let mut a = Vec::with_capacity(1 + width * rows.len());
+    a.push(width as f64);
+    for r in rows {
+        debug_assert_eq!(r.len(), width, "rows of a table have one width");
+        a.extend_from_slice(r);
+    }
+    (name.to_string(), a)
+}
+
+/// The table `name` of a saved state ([`pack_rows`]); the error says what is missing.
+pub fn unpack_rows(state: &ObserverState, name: &str) -> Result<Vec<Vec<f64>>> {
+    let (_, a) = state
+        .iter()
+        .find(|(n, _)| n == name)
+        .ok_or_else(|| anyhow::anyhow!("the checkpoint has no observer table '{name}'"))?;
+    let Some((&width, data)) = a.split_first() else {
+        bail!("the observer table '{name}' is empty (no width)");
+    };
+    let width = width as usize;
+    if width == 0 {
+        return Ok(Vec::new());
+    }
+    if data.len() % width != 0 {
+        bail!("the observer table '{name}' is cut short");
+    }
+    Ok(data.chunks(width).map(<[f64]>::to_vec).collect())
+}
+
+/// An optional number as a one-row table (`[]` or `[[v]]`).
+pub fn pack_option(name: &str, v: Option<f64>) -> (String, Vec<f64>) {
+    pack_rows(name, &v.map(|v| vec![vec![v]]).unwrap_or_default())
+}
+
+/// The optional number `name` of a saved state ([`pack_option`]).
+pub fn unpack_option(state: &ObserverState, name: &str) -> Result<Option<f64>> {
+    Ok(unpack_rows(state, name)?.first().map(|r| r[0]))
 }
 
 /// About this many points per time curve by default (the runner calls the observer when the
@@ -351,6 +404,25 @@ pub fn metric_map<const N: usize>(pairs: [(&str, f64); N]) -> BTreeMap<String, f
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn observer_tables_pack_and_unpack_exactly() {
+        let rows = vec![vec![0.1, 1.0 / 3.0], vec![f64::MIN_POSITIVE, -2.5]];
+        let state = vec![
+            pack_rows("rows", &rows),
+            pack_rows("none", &[]),
+            pack_option("void", Some(0.7)),
+            pack_option("never", None),
+        ];
+        assert_eq!(unpack_rows(&state, "rows").unwrap(), rows);
+        assert!(unpack_rows(&state, "none").unwrap().is_empty());
+        assert_eq!(unpack_option(&state, "void").unwrap(), Some(0.7));
+        assert_eq!(unpack_option(&state, "never").unwrap(), None);
+        let e = unpack_rows(&state, "front").unwrap_err().to_string();
+        assert!(e.contains("no observer table 'front'"), "{e}");
+        let cut = vec![("rows".to_string(), vec![2.0, 1.0, 2.0, 3.0])];
+        assert!(unpack_rows(&cut, "rows").is_err());
+    }
 
     #[test]
     fn registry_finds_cases_and_names_the_known() {

@@ -3,7 +3,10 @@
 //! with `p = 0` on the sides (a double sine series). There is no exact solution for t > 0:
 //! the metrics are conservation drifts and the time a void or a particle pair appears.
 
-use super::{drift, json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{
+    drift, json_values, metric_map, pack_option, pack_rows, unpack_option, unpack_rows, Case,
+    CaseInfo, Curve, Observer, ObserverState, Outcome, Setup,
+};
 use crate::params::{ParamSpec, Params};
 use anyhow::Result;
 use sph_core::diagnostics::integrals;
@@ -182,6 +185,19 @@ struct SquareObserver {
 }
 
 impl Observer<2> for SquareObserver {
+    fn save(&self) -> ObserverState {
+        vec![
+            pack_rows("rows", &self.rows),
+            pack_option("void_time", self.void_time),
+        ]
+    }
+
+    fn load(&mut self, state: &ObserverState) -> Result<()> {
+        self.rows = unpack_rows(state, "rows")?;
+        self.void_time = unpack_option(state, "void_time")?;
+        Ok(())
+    }
+
     fn record(&mut self, solver: &dyn Solver<2>) {
         let t = solver.time();
         let p = solver.probe(&Vector::zeros()).map_or(f64::NAN, |q| q.p);

@@ -5,7 +5,8 @@
 //! Coordinates: the bottom is at y = 0 and the still surface at y = H (CASES.md's y = 0).
 
 use super::{
-    json_values, open_tank, surface_level, Case, CaseInfo, Curve, Observer, Outcome, Setup,
+    json_values, open_tank, pack_option, pack_rows, surface_level, unpack_option, unpack_rows,
+    Case, CaseInfo, Curve, Observer, ObserverState, Outcome, Setup,
 };
 use crate::metrics::{linear_fit, zero_crossings};
 use crate::params::{ParamSpec, Params};
@@ -226,6 +227,21 @@ struct WaveObserver {
 }
 
 impl Observer<2> for WaveObserver {
+    fn save(&self) -> ObserverState {
+        vec![
+            pack_rows("rows", &self.rows),
+            pack_rows("eta", std::slice::from_ref(&self.eta)),
+            pack_option("potential0", self.potential0),
+        ]
+    }
+
+    fn load(&mut self, state: &ObserverState) -> Result<()> {
+        self.rows = unpack_rows(state, "rows")?;
+        self.eta = unpack_rows(state, "eta")?.pop().unwrap_or_default();
+        self.potential0 = unpack_option(state, "potential0")?;
+        Ok(())
+    }
+
     fn record(&mut self, solver: &dyn Solver<2>) {
         let t = solver.time();
         let i = integrals(

@@ -1,0 +1,77 @@
+//! Restart: a run stopped with a checkpoint and resumed ends in the same state, bit for bit,
+//! with the same curves and metrics, as one that ran straight through.
+
+use bench_suite::run::{self, Interrupted, RunRequest, CHECKPOINT_FILE};
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("sphbench-restart-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn request(variant: &str, out: &Path) -> RunRequest {
+    RunRequest {
+        case: "dam-break".into(),
+        variant: variant.into(),
+        resolution: Some(8),
+        t_end: Some(0.12),
+        out: Some(out.to_path_buf()),
+        checkpoint_every: Some(0.025),
+        ..Default::default()
+    }
+}
+
+fn file(dir: &Path, name: &str) -> String {
+    std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn a_resumed_run_ends_bit_for_bit_where_an_uninterrupted_one_does() {
+    for variant in ["wcsph", "isph", "sph-ale", "fvpm"] {
+        let (straight, broken) = (
+            scratch(&format!("{variant}-a")),
+            scratch(&format!("{variant}-b")),
+        );
+        let a = run::run(&request(variant, &straight)).unwrap();
+        assert!(a.summary.stable, "{variant}: {:?}", a.summary.failure);
+
+        let mut stop = request(variant, &broken);
+        stop.stop_at = Some(0.05);
+        let err = run::run(&stop).unwrap_err();
+        let why = err.downcast_ref::<Interrupted>().expect("an interruption");
+        assert!(why.time >= 0.05 && why.time < 0.12, "{variant}: {why}");
+        assert!(err.to_string().contains("--resume"), "{err}");
+        assert!(broken.join(CHECKPOINT_FILE).exists());
+        assert!(
+            !broken.join("summary.json").exists(),
+            "an interrupted run is not finished"
+        );
+
+        let resumed = RunRequest::resuming(&broken).unwrap();
+        let b = run::run(&resumed).unwrap();
+        assert_eq!(a.summary.steps, b.summary.steps, "{variant}");
+        assert_eq!(a.summary.errors, b.summary.errors, "{variant}");
+        for f in ["final.csv", "front.csv", "height.csv", "integrals.csv"] {
+            assert!(
+                file(&straight, f) == file(&broken, f),
+                "{variant}: {f} differs"
+            );
+        }
+        for d in [straight, broken] {
+            std::fs::remove_dir_all(d).unwrap();
+        }
+    }
+}
+
+#[test]
+fn resume_needs_a_run_folder() {
+    let d = scratch("empty");
+    std::fs::create_dir_all(&d).unwrap();
+    let e = RunRequest::resuming(&d).unwrap_err().to_string();
+    assert!(
+        e.contains("request.json") && e.contains("not a run folder"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(d).unwrap();
+}
