@@ -163,6 +163,10 @@ pub struct RunArgs {
     /// Stop with a checkpoint once the simulated time reaches T (as Ctrl-C would).
     #[arg(long, value_name = "T")]
     pub stop_at: Option<f64>,
+    /// Write a snapshot every T of simulated time: `snapshots/NNNNNN.vtp` and `.csv`, and
+    /// `snapshots.pvd`, the time series ParaView opens.
+    #[arg(long, value_name = "T")]
+    pub output_every: Option<f64>,
     /// Continue the run in DIR from its last checkpoint (the case, variant and options are
     /// those it was started with).
     #[arg(long, value_name = "DIR", conflicts_with_all = ["case", "variant", "resolution", "set", "opt", "t_end", "out"])]
@@ -175,6 +179,7 @@ impl RunArgs {
         for (flag, v) in [
             ("--checkpoint-every", self.checkpoint_every),
             ("--stop-at", self.stop_at),
+            ("--output-every", self.output_every),
         ] {
             if let Some(t) = v {
                 anyhow::ensure!(
@@ -200,6 +205,7 @@ impl RunArgs {
             out: self.out.clone(),
             progress: !self.quiet,
             checkpoint_every: self.checkpoint_every,
+            output_every: self.output_every,
             stop_at: self.stop_at,
             resume: false,
         })

@@ -12,7 +12,7 @@ use crate::variants;
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use sph_core::io::Checkpoint;
-use sph_core::io::{write_columns, write_snapshot_csv, write_vtp};
+use sph_core::io::{write_columns, write_pvd, write_snapshot_csv, write_vtp};
 use sph_core::{OptionMap, ParticleKind, Scene, Solver};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -42,6 +42,11 @@ pub const RUN_FILES: [&str; 6] = [
 /// to a temporary file, then renamed over the old one: never half written), from which
 /// `--resume` continues.
 pub const CHECKPOINT_FILE: &str = "checkpoint.ckpt";
+/// The folder of the snapshots a run writes with `--output-every` (`NNNNNN.vtp` and `.csv`).
+pub const SNAPSHOT_DIR: &str = "snapshots";
+/// Their ParaView time series.
+pub const PVD_FILE: &str = "snapshots.pvd";
+
 /// The request of a run, written when it starts, so that `--resume DIR` knows what it was.
 pub const REQUEST_FILE: &str = "request.json";
 
@@ -111,6 +116,9 @@ pub struct RunRequest {
     /// Keep a checkpoint every this much simulated time (`--checkpoint-every`).
     #[serde(default)]
     pub checkpoint_every: Option<f64>,
+    /// Write a snapshot (VTK and CSV) every this much simulated time (`--output-every`).
+    #[serde(default)]
+    pub output_every: Option<f64>,
     /// Stop with a checkpoint once the time reaches this (`--stop-at`), as Ctrl-C would.
     #[serde(default)]
     pub stop_at: Option<f64>,
@@ -281,15 +289,17 @@ struct Loop {
     next_sample: f64,
     last_recorded: f64,
     next_checkpoint: f64,
+    next_output: f64,
     wall_s: f64,
     observe_s: f64,
     stats: StepStats,
 }
 
-const LOOP_KEYS: [&str; 8] = [
+const LOOP_KEYS: [&str; 9] = [
     "runner.next_sample",
     "runner.last_recorded",
     "runner.next_checkpoint",
+    "runner.next_output",
     "runner.wall_s",
     "runner.observe_s",
     "runner.dt_min",
@@ -300,13 +310,16 @@ const LOOP_KEYS: [&str; 8] = [
 const OBSERVER_PREFIX: &str = "observer.";
 /// The history's table in a checkpoint.
 const HISTORY_KEY: &str = "runner.history";
+/// The snapshots written so far (number, time), in a checkpoint.
+const SNAPSHOTS_KEY: &str = "runner.snapshots";
 
 impl Loop {
-    fn values(&self) -> [f64; 8] {
+    fn values(&self) -> [f64; 9] {
         [
             self.next_sample,
             self.last_recorded,
             self.next_checkpoint,
+            self.next_output,
             self.wall_s,
             self.observe_s,
             self.stats.dt_min,
@@ -316,7 +329,7 @@ impl Loop {
     }
 
     fn from_checkpoint<const D: usize>(cp: &Checkpoint<D>) -> Result<Self> {
-        let mut v = [0.0; 8];
+        let mut v = [0.0; 9];
         for (slot, key) in v.iter_mut().zip(LOOP_KEYS) {
             *slot = cp.value(key).with_context(|| {
                 format!("the checkpoint has no '{key}': it was not written by the runner")
@@ -326,12 +339,13 @@ impl Loop {
             next_sample: v[0],
             last_recorded: v[1],
             next_checkpoint: v[2],
-            wall_s: v[3],
-            observe_s: v[4],
+            next_output: v[3],
+            wall_s: v[4],
+            observe_s: v[5],
             stats: StepStats {
-                dt_min: v[5],
-                dt_max: v[6],
-                iterations: v[7] as u64,
+                dt_min: v[6],
+                dt_max: v[7],
+                iterations: v[8] as u64,
             },
         })
     }
@@ -345,6 +359,7 @@ fn write_checkpoint<const D: usize>(
     state: &Loop,
     observer: &dyn cases::Observer<D>,
     history: &History<D>,
+    snapshots: &[Vec<f64>],
 ) -> Result<()> {
     let mut cp = solver.checkpoint();
     cp.values.extend(
@@ -358,6 +373,7 @@ fn write_checkpoint<const D: usize>(
     }
     let (_, h) = cases::pack_rows(HISTORY_KEY, &history.rows());
     cp.arrays.push((HISTORY_KEY.to_string(), h));
+    cp.arrays.push(cases::pack_rows(SNAPSHOTS_KEY, snapshots));
     let tmp = dir.join(format!("{CHECKPOINT_FILE}.tmp"));
     cp.write(&tmp)?;
     std::fs::rename(&tmp, dir.join(CHECKPOINT_FILE))
@@ -441,6 +457,8 @@ pub fn run_with<const D: usize>(
     let mut history = History::new(scene.rho0, scene.physics.gravity, scene.u_ref);
     let sample_dt = t_end / observer.samples().max(1) as f64;
     let checkpoint_dt = req.checkpoint_every.filter(|&c| c > 0.0);
+    let output_dt = req.output_every.filter(|&c| c > 0.0);
+    let mut snapshots: Vec<Vec<f64>> = Vec::new();
     let mut state = if req.resume {
         let path = dir.join(CHECKPOINT_FILE);
         ensure!(
@@ -471,17 +489,31 @@ pub fn run_with<const D: usize>(
             cases::unpack_rows(&saved, HISTORY_KEY)?,
             solver.fields().fluid,
         )?;
+        let listed = vec![(
+            SNAPSHOTS_KEY.to_string(),
+            cp.array(SNAPSHOTS_KEY).unwrap_or(&[0.0]).to_vec(),
+        )];
+        snapshots = cases::unpack_rows(&listed, SNAPSHOTS_KEY)?;
         state
     } else {
         let mut state = Loop {
             next_sample: sample_dt,
             last_recorded: solver.time(),
             next_checkpoint: checkpoint_dt.unwrap_or(f64::INFINITY),
+            next_output: output_dt.unwrap_or(f64::INFINITY),
             wall_s: 0.0,
             observe_s: 0.0,
             stats: StepStats::default(),
         };
         observe(solver.as_ref(), observer.as_mut(), &mut history, &mut state);
+        if output_dt.is_some() {
+            let old = dir.join(SNAPSHOT_DIR);
+            if old.exists() {
+                std::fs::remove_dir_all(&old)
+                    .with_context(|| format!("removing the stale {}", old.display()))?;
+            }
+            write_snapshot(&dir, solver.as_ref(), &mut snapshots)?;
+        }
         state
     };
     if !req.resume {
@@ -540,8 +572,21 @@ pub fn run_with<const D: usize>(
             }
             due
         });
+        if let Some(every) = output_dt.filter(|_| t >= state.next_output) {
+            while state.next_output <= t {
+                state.next_output += every;
+            }
+            write_snapshot(&dir, solver.as_ref(), &mut snapshots)?;
+        }
         if due || stop_here {
-            write_checkpoint(&dir, solver.as_ref(), &state, observer.as_ref(), &history)?;
+            write_checkpoint(
+                &dir,
+                solver.as_ref(),
+                &state,
+                observer.as_ref(),
+                &history,
+                &snapshots,
+            )?;
         }
         if stop_here && t < t_end - END_TOLERANCE {
             if let Some(b) = &bar {
@@ -673,6 +718,35 @@ pub fn run_with<const D: usize>(
         summary,
         out_dir: dir,
     })
+}
+
+/// Writes snapshot number `k` of the solver's state (`snapshots/NNNNNN.vtp` and `.csv`),
+/// adds it to `list` (number, time) and rewrites the `.pvd` time series.
+fn write_snapshot<const D: usize>(
+    dir: &Path,
+    solver: &dyn Solver<D>,
+    list: &mut Vec<Vec<f64>>,
+) -> Result<()> {
+    let k = list.len();
+    let sub = dir.join(SNAPSHOT_DIR);
+    std::fs::create_dir_all(&sub).with_context(|| format!("creating {}", sub.display()))?;
+    let f = solver.fields();
+    let sets = [
+        (ParticleKind::Fluid, f.fluid),
+        (ParticleKind::Wall, f.walls),
+    ];
+    write_vtp(&sub.join(format!("{k:06}.vtp")), &sets)?;
+    write_snapshot_csv(&sub.join(format!("{k:06}.csv")), &sets)?;
+    list.push(vec![k as f64, solver.time()]);
+    let files: Vec<(f64, String)> = list
+        .iter()
+        .map(|r| (r[1], format!("{SNAPSHOT_DIR}/{:06}.vtp", r[0] as usize)))
+        .collect();
+    write_pvd(
+        &dir.join(PVD_FILE),
+        files.iter().map(|(t, f)| (*t, f.as_str())),
+    )?;
+    Ok(())
 }
 
 /// Records the solver's state with the observer and the history, timed.

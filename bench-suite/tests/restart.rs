@@ -18,6 +18,7 @@ fn request(variant: &str, out: &Path) -> RunRequest {
         t_end: Some(0.12),
         out: Some(out.to_path_buf()),
         checkpoint_every: Some(0.025),
+        output_every: Some(0.03),
         ..Default::default()
     }
 }
@@ -52,7 +53,19 @@ fn a_resumed_run_ends_bit_for_bit_where_an_uninterrupted_one_does() {
         let b = run::run(&resumed).unwrap();
         assert_eq!(a.summary.steps, b.summary.steps, "{variant}");
         assert_eq!(a.summary.errors, b.summary.errors, "{variant}");
-        for f in ["final.csv", "front.csv", "height.csv", "integrals.csv"] {
+        let pvd = file(&straight, "snapshots.pvd");
+        // t = 0 and every 0.03 up to 0.12: five snapshots.
+        assert_eq!(pvd.matches("<DataSet").count(), 5, "{variant}: {pvd}");
+        for f in [
+            "final.csv",
+            "front.csv",
+            "height.csv",
+            "integrals.csv",
+            "snapshots.pvd",
+            "snapshots/000001.csv",
+            "snapshots/000004.csv",
+            "snapshots/000004.vtp",
+        ] {
             assert!(
                 file(&straight, f) == file(&broken, f),
                 "{variant}: {f} differs"

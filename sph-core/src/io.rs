@@ -107,6 +107,34 @@ pub fn write_snapshot_csv<const D: usize>(
     Ok(())
 }
 
+/// Writes a ParaView collection (`.pvd`) of snapshot files with their times, so that ParaView
+/// opens them as one time series. `files` are paths relative to the `.pvd`'s folder.
+pub fn write_pvd<'a>(
+    path: &Path,
+    entries: impl IntoIterator<Item = (f64, &'a str)>,
+) -> Result<(), IoError> {
+    let mut w = create(path)?;
+    let e = file_err(path);
+    (|| -> std::io::Result<()> {
+        writeln!(w, "<?xml version=\"1.0\"?>")?;
+        writeln!(
+            w,
+            "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">"
+        )?;
+        writeln!(w, "  <Collection>")?;
+        for (t, file) in entries {
+            writeln!(
+                w,
+                "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{file}\"/>"
+            )?;
+        }
+        writeln!(w, "  </Collection>")?;
+        writeln!(w, "</VTKFile>")?;
+        w.flush()
+    })()
+    .map_err(e)
+}
+
 /// Writes a VTK XML PolyData file (ASCII) with every particle as a vertex and every field
 /// as point data: velocity, density, pressure, mass, volume, id, kind and the named fields
 /// common to all sets.
@@ -477,6 +505,19 @@ impl<const D: usize> Checkpoint<D> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_pvd_lists_its_snapshots_with_their_times() {
+        let dir = std::env::temp_dir().join(format!("pvd-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("run.pvd");
+        write_pvd(&path, [(0.0, "s/000000.vtp"), (0.25, "s/000001.vtp")]).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(text.starts_with("<?xml") && text.contains("type=\"Collection\""));
+        assert!(text.contains("timestep=\"2.5e-1\" group=\"\" part=\"0\" file=\"s/000001.vtp\""));
+        assert_eq!(text.matches("<DataSet").count(), 2);
+    }
 
     fn sample() -> ParticleSet<2> {
         let mut s = ParticleSet::<2>::new();
