@@ -37,6 +37,8 @@ pub enum Command {
     Report(ReportArgs),
     /// The variant and resolution that reach a target error in the least time.
     Recommend(RecommendArgs),
+    /// Scene files: `--example` prints a commented one to start from.
+    Scene(SceneArgs),
     /// Stability stress tests of one case (CFL sweep, long run, disorder, high Re, tension;
     /// those that apply to it); `study stress` runs them all.
     Stress(StressArgs),
@@ -80,6 +82,17 @@ pub struct ReportArgs {
     /// Output folder (default: the first shard folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+/// Arguments of `bench-suite scene`.
+#[derive(Debug, Args)]
+pub struct SceneArgs {
+    /// Print a commented example scene file (a small dam break).
+    #[arg(long)]
+    pub example: bool,
+    /// Check a scene file and say what it holds, without running it.
+    #[arg(long, value_name = "FILE.toml")]
+    pub check: Option<PathBuf>,
 }
 
 /// Arguments of `bench-suite stress`.
@@ -129,9 +142,12 @@ pub struct RecommendArgs {
 /// Arguments of `bench-suite run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Case name (see `bench-suite list`); not with `--resume`.
-    #[arg(required_unless_present = "resume")]
+    /// Case name (see `bench-suite list`); not with `--resume` or `--scene`.
+    #[arg(required_unless_present_any = ["resume", "scene"], conflicts_with = "scene")]
     pub case: Option<String>,
+    /// A scene file of your own flow instead of a built-in case (`bench-suite scene --example`).
+    #[arg(long, value_name = "FILE.toml", conflicts_with_all = ["set", "resolution"])]
+    pub scene: Option<PathBuf>,
     /// Method: wcsph, isph, sph-ale, fvpm.
     #[arg(long, required_unless_present = "resume")]
     pub variant: Option<String>,
@@ -208,6 +224,7 @@ impl RunArgs {
             output_every: self.output_every,
             stop_at: self.stop_at,
             resume: false,
+            scene: self.scene.clone(),
         })
     }
 }
@@ -291,7 +308,11 @@ pub fn summary_text(summary: &RunSummary, out_dir: &std::path::Path) -> String {
 fn run_command(args: &RunArgs) -> Result<ExitCode> {
     let req = args.request()?;
     if !args.quiet {
-        eprintln!("bench-suite: {} with {} ...", req.case, req.variant);
+        let what = req
+            .scene
+            .as_ref()
+            .map_or(req.case.clone(), |p| p.display().to_string());
+        eprintln!("bench-suite: {what} with {} ...", req.variant);
     }
     let out = match run::run(&req) {
         Ok(out) => out,
@@ -330,6 +351,41 @@ fn tally(records: &[study::RunRecord]) -> String {
         "{} runs ({failed} failed, {skipped} that the variant cannot run)",
         records.len()
     )
+}
+
+/// `bench-suite scene`: the example, or the check of a file.
+fn scene_command(a: &SceneArgs) -> Result<ExitCode> {
+    use crate::cases::user_scene::{UserScene, EXAMPLE};
+    use crate::cases::Case;
+    if a.example {
+        print!("{EXAMPLE}");
+        return Ok(ExitCode::SUCCESS);
+    }
+    let Some(path) = &a.check else {
+        anyhow::bail!("bench-suite scene: give --example or --check FILE.toml");
+    };
+    let scene = UserScene::load(path)?;
+    let params = crate::params::Params::new(scene.info().name, &[], &[])?;
+    let s = scene.setup(&params, 1)?.scene;
+    s.validate()?;
+    println!(
+        "{}: scene '{}': {} fluid and {} wall particles, dx {}, t_end {}, c0 {:.4}, u_ref {:.4}; \
+         gravity {}, viscosity {}, walls {}, free surface {}, periodic {:?}",
+        path.display(),
+        s.name,
+        s.fluid.len(),
+        s.walls.len(),
+        s.dx,
+        s.t_end,
+        s.c0,
+        s.u_ref,
+        s.physics.gravity.is_some(),
+        s.physics.viscosity.unwrap_or(0.0),
+        s.physics.walls,
+        s.physics.free_surface,
+        s.physics.periodic
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 /// Runs a stress plan into `out` and says where the report is.
@@ -446,6 +502,7 @@ pub fn main() -> ExitCode {
             None => study_command(&a.study, a.out.clone(), a.quiet),
         },
         Some(Command::Report(a)) => merge_command(None, &a.dirs, a.out.clone()),
+        Some(Command::Scene(a)) => scene_command(a),
         Some(Command::Stress(a)) => {
             let plan = StressPlan {
                 variants: if a.variant.is_empty() {

@@ -10,6 +10,7 @@
 //! | [`history`] | the integral quantities of a run over time (`integrals.csv`) and their drifts |
 //! | [`records`] | what runs leave behind: `RunSummary` (`summary.json`), `RunRecord`, `results.csv` rows |
 //! | [`params`] | `--set key=value` case parameters |
+//! | [`machine`] | what the machine offers a run (available memory) |
 //! | [`metrics`] | relative error norms, RMS, curve interpolation |
 //! | [`reference`](mod@reference) | reference tables (`data/*.csv`) |
 //! | [`rng`] | a small deterministic random generator for lattice jitter |
@@ -38,7 +39,7 @@
 //! cases/                                 the cases: a leaf above the base (imports neither run nor variants)
 //! history                                integrals.csv and drifts (imports no crate module)
 //! records                                RunSummary, RunRecord, ResultRow (imports no crate module)
-//! params  metrics  reference  rng  plot  the base (import no crate module)
+//! params  metrics  reference  rng  plot  machine  the base (import no crate module)
 //! ```
 //!
 //! `run` re-exports `RunSummary`, `read_summary`, `write_summary` and `CURVE_SAMPLES`, and
@@ -48,6 +49,7 @@
 pub mod cases;
 pub mod cli;
 pub mod history;
+pub mod machine;
 pub mod metrics;
 pub mod params;
 pub mod plot;

@@ -5,6 +5,7 @@
 //! the curves, `final.vtp` and `final.csv` (or `last_good.vtp` and `last_good.ckpt` after a blow-up) into
 //! the output folder. [`run`] is what `bench-suite run` calls and what a study calls per run.
 
+use crate::cases::user_scene::UserScene;
 use crate::cases::{self, json, AnyCase, Case, CaseInfo, Outcome};
 use crate::history::History;
 use crate::params::Params;
@@ -125,6 +126,9 @@ pub struct RunRequest {
     /// Continue from the checkpoint in the output folder instead of starting afresh.
     #[serde(default)]
     pub resume: bool,
+    /// A user's scene file (`--scene`), run instead of the built-in case `case`.
+    #[serde(default)]
+    pub scene: Option<PathBuf>,
 }
 
 impl RunRequest {
@@ -158,6 +162,9 @@ pub struct RunOutput {
 /// The output folder a request writes into.
 pub fn out_dir(req: &RunRequest, resolution: usize) -> PathBuf {
     req.out.clone().unwrap_or_else(|| {
+        if req.scene.is_some() {
+            return PathBuf::from("runs").join(format!("{}-{}", req.case, req.variant));
+        }
         PathBuf::from("runs").join(format!("{}-{}-{resolution}", req.case, req.variant))
     })
 }
@@ -166,8 +173,21 @@ pub fn out_dir(req: &RunRequest, resolution: usize) -> PathBuf {
 /// Errors are what prevents a run: an unknown case, variant, parameter or option, an invalid
 /// scene, a method that cannot run the scene, a file that cannot be written.
 pub fn run(req: &RunRequest) -> Result<RunOutput> {
-    let case = cases::find(&req.case)?;
     variants::require_implemented(&req.variant)?;
+    if let Some(path) = &req.scene {
+        let scene: &'static UserScene = Box::leak(Box::new(UserScene::load(path)?));
+        let mut req = req.clone();
+        req.case = scene.info().name.to_string();
+        req.output_every = req.output_every.or(scene.output_every());
+        ensure!(
+            req.resolution.is_none(),
+            "--resolution does not apply to a scene file: its dx sets the resolution"
+        );
+        return run_with(scene, &req, &|s, options| {
+            variants::new_solver::<2>(&req.variant, s, options)
+        });
+    }
+    let case = cases::find(&req.case)?;
     if let Some(why) = case.unsupported(&req.variant) {
         anyhow::bail!("{} cannot run '{}': {why}", req.variant, req.case);
     }
@@ -219,14 +239,7 @@ pub const BYTES_PER_PARTICLE: f64 = 2048.0;
 /// estimate).
 pub const SIZE_CHECK_RESOLUTION: usize = 64;
 
-/// The memory this machine has available (`MemAvailable` of `/proc/meminfo`), in bytes;
-/// `None` where it cannot be read.
-pub fn available_memory() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024.0)
-}
+pub use crate::machine::available_memory;
 
 /// Refuses a run too large for the machine before anything of its size is allocated, with
 /// the particle count and memory it would need and the memory available.

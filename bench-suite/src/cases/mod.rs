@@ -21,6 +21,7 @@ pub mod rotating_square;
 pub mod shock_tube;
 pub mod standing_wave;
 pub mod taylor_green;
+pub mod user_scene;
 
 use crate::params::{ParamSpec, Params};
 use crate::rng::SplitMix64;
