@@ -93,6 +93,16 @@ pub struct SceneArgs {
     /// Check a scene file and say what it holds, without running it.
     #[arg(long, value_name = "FILE.toml")]
     pub check: Option<PathBuf>,
+    /// Print a built-in case as a scene file (dam-break, hydrostatic, lid-cavity); running
+    /// it gives the case's run.
+    #[arg(long, value_name = "CASE")]
+    pub from_case: Option<String>,
+    /// The resolution of `--from-case` (default: the case's).
+    #[arg(long, requires = "from_case")]
+    pub resolution: Option<usize>,
+    /// Case parameters of `--from-case`, e.g. `--set re=1000`.
+    #[arg(long = "set", value_name = "KEY=VALUE", requires = "from_case")]
+    pub set: Vec<String>,
 }
 
 /// Arguments of `bench-suite stress`.
@@ -361,8 +371,38 @@ fn scene_command(a: &SceneArgs) -> Result<ExitCode> {
         print!("{EXAMPLE}");
         return Ok(ExitCode::SUCCESS);
     }
+    if let Some(name) = &a.from_case {
+        let case = crate::cases::find(name)?;
+        let crate::cases::AnyCase::Two(c) = case else {
+            anyhow::bail!("'{name}' is 1D: scene files are 2D");
+        };
+        let info = c.info();
+        let params = crate::params::Params::new(info.name, info.params, &parse_pairs(&a.set)?)?;
+        let n = a.resolution.unwrap_or(info.default_resolution);
+        let text = c.scene_file(&params, n).ok_or_else(|| {
+            anyhow::anyhow!(
+                "'{name}' cannot be written as a scene file (its initial state is not boxes of \
+                 fluid at rest or a lattice jitter is set); these can: {}",
+                crate::cases::CASES
+                    .iter()
+                    .filter_map(|c| match c {
+                        crate::cases::AnyCase::Two(c) => {
+                            let p = crate::params::Params::new(c.info().name, c.info().params, &[])
+                                .ok()?;
+                            c.scene_file(&p, c.info().default_resolution)
+                                .map(|_| c.info().name)
+                        }
+                        crate::cases::AnyCase::One(_) => None,
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })??;
+        print!("{text}");
+        return Ok(ExitCode::SUCCESS);
+    }
     let Some(path) = &a.check else {
-        anyhow::bail!("bench-suite scene: give --example or --check FILE.toml");
+        anyhow::bail!("bench-suite scene: give --example, --check FILE.toml or --from-case CASE");
     };
     let scene = UserScene::load(path)?;
     let params = crate::params::Params::new(scene.info().name, &[], &[])?;

@@ -131,6 +131,43 @@ fn describe(c: &Candidate) -> String {
     )
 }
 
+/// For a case without an error metric (a user scene with no reference): the stable runs
+/// ranked by wall time, and the runs that failed. `None` when the case has a metric value.
+fn without_reference(rows: &[ResultRow], case: &str) -> Option<String> {
+    let of_case: Vec<&ResultRow> = rows.iter().filter(|r| r.case == case).collect();
+    if of_case.is_empty() || of_case.iter().any(|r| r.value.parse::<f64>().is_ok()) {
+        return None;
+    }
+    let mut stable: Vec<&&ResultRow> = of_case.iter().filter(|r| r.stable).collect();
+    stable.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
+    stable.dedup_by(|a, b| a.variant == b.variant && a.resolution == b.resolution);
+    let mut s = format!(
+        "{case} has no reference, so no error to rank by: the variants that ran it to the end, fastest first\n"
+    );
+    for (k, r) in stable.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "  {}. {} ({} particles, {} steps): {:.3} s, {:.3e} particle updates/s",
+            k + 1,
+            r.variant,
+            r.particles,
+            r.steps,
+            r.wall_s,
+            r.updates_per_s
+        );
+    }
+    let mut failed: Vec<&str> = of_case
+        .iter()
+        .filter(|r| !r.stable)
+        .map(|r| r.variant.as_str())
+        .collect();
+    failed.dedup();
+    if !failed.is_empty() {
+        let _ = writeln!(s, "  unstable or not run: {}", failed.join(", "));
+    }
+    Some(s)
+}
+
 /// What `bench-suite recommend` prints.
 pub fn recommend_text(
     rows: &[ResultRow],
@@ -138,6 +175,11 @@ pub fn recommend_text(
     target: Option<f64>,
     metric: Option<&str>,
 ) -> Result<String> {
+    if metric.is_none() {
+        if let Some(text) = without_reference(rows, case) {
+            return Ok(text);
+        }
+    }
     let (metric, list) = candidates(rows, case, metric)?;
     let mut s = String::new();
     match target {

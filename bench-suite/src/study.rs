@@ -96,10 +96,15 @@ pub struct VariantSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CaseSpec {
-    /// Case name.
+    /// Case name; with `scene`, the name of the user scene in the results.
     pub name: String,
-    /// Resolutions to run.
+    /// Resolutions to run (none with `scene`: its dx sets it).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub resolutions: Vec<usize>,
+    /// A user scene file (`run --scene`) instead of a built-in case; a relative path is
+    /// taken from the folder the command runs in.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub scene: Option<std::path::PathBuf>,
     /// End time instead of the case's.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub t_end: Option<f64>,
@@ -175,6 +180,18 @@ impl Study {
             variants::find(&v.name).with_context(|| format!("study '{}'", s.name))?;
         }
         for c in &s.cases {
+            if let Some(file) = &c.scene {
+                crate::cases::user_scene::UserScene::load(file)
+                    .with_context(|| format!("study '{}': case '{}'", s.name, c.name))?;
+                if !c.resolutions.is_empty() || !c.set.is_empty() {
+                    bail!(
+                        "study '{}': case '{}' is a scene file: its dx sets the resolution and it takes no `set`",
+                        s.name,
+                        c.name
+                    );
+                }
+                continue;
+            }
             cases::find(&c.name).with_context(|| format!("study '{}'", s.name))?;
             if c.resolutions.is_empty() || c.resolutions.contains(&0) {
                 bail!(
@@ -223,6 +240,24 @@ impl Study {
         let mut runs = Vec::new();
         for c in &self.cases {
             for v in &self.variants {
+                if let Some(file) = &c.scene {
+                    let (case, variant) = (c.name.clone(), v.label());
+                    let folder =
+                        format!("{case}-{variant}-scene").replace(['[', ']', ',', '='], "_");
+                    runs.push(PlannedRun {
+                        request: RunRequest {
+                            variant: v.name.clone(),
+                            options: pairs(&v.options),
+                            t_end: c.t_end,
+                            out: Some(out.join("runs").join(folder)),
+                            scene: Some(file.clone()),
+                            ..Default::default()
+                        },
+                        case,
+                        variant,
+                    });
+                    continue;
+                }
                 for &n in &c.resolutions {
                     let (case, variant) = (c.label(), v.label());
                     let folder = format!("{case}-{variant}-{n}").replace(['[', ']', ',', '='], "_");

@@ -171,6 +171,12 @@ pub trait Case<const D: usize>: Sync {
     }
     /// Builds the scene at `resolution` with the parameter values.
     fn setup(&self, params: &Params, resolution: usize) -> Result<Setup<D>>;
+    /// The case as a scene file (`bench-suite scene --from-case`), where it is one: `None`
+    /// for a case whose initial state a scene file cannot state (an analytic velocity field,
+    /// a body force, a jittered lattice).
+    fn scene_file(&self, _params: &Params, _resolution: usize) -> Option<Result<String>> {
+        None
+    }
 }
 
 /// A registered case, by dimension (the runner is generic over it).

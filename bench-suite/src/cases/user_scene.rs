@@ -545,6 +545,94 @@ impl UserScene {
     }
 }
 
+/// A scene of box-shaped fluid in a box: what `bench-suite scene --from-case` writes for the
+/// built-in cases that are such a scene. Every number is written in full (round-trip), so
+/// that the file builds the case's scene exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoxScene {
+    /// Scene name.
+    pub name: String,
+    /// Spacing.
+    pub dx: f64,
+    /// End time.
+    pub t_end: f64,
+    /// Reference density.
+    pub rho0: f64,
+    /// Sound speed.
+    pub c0: f64,
+    /// Reference speed.
+    pub u_ref: f64,
+    /// Gravity.
+    pub gravity: Option<[f64; 2]>,
+    /// Kinematic viscosity.
+    pub viscosity: Option<f64>,
+    /// Background pressure.
+    pub background_pressure: f64,
+    /// Domain box.
+    pub min: [f64; 2],
+    /// Domain box.
+    pub max: [f64; 2],
+    /// Periodic axes.
+    pub periodic: [bool; 2],
+    /// Wall sides (left, right, bottom, top).
+    pub sides: Vec<&'static str>,
+    /// Free-slip walls.
+    pub free_slip: bool,
+    /// A lid: its side and velocity.
+    pub lid: Option<(&'static str, [f64; 2])>,
+    /// The fluid box, its velocity and its pressure (`None`: hydrostatic).
+    pub fluid: ([f64; 2], [f64; 2], [f64; 2], Option<f64>),
+}
+
+impl BoxScene {
+    /// The scene file.
+    pub fn text(&self, source: &str) -> String {
+        let v = |a: [f64; 2]| format!("[{:?}, {:?}]", a[0], a[1]);
+        let mut t = format!(
+            "# {source}, exported by `bench-suite scene --from-case`.\nname = \"{}\"\ndx = {:?}\nt_end = {:?}\nrho0 = {:?}\nc0 = {:?}\nu_ref = {:?}\n",
+            self.name, self.dx, self.t_end, self.rho0, self.c0, self.u_ref
+        );
+        if let Some(g) = self.gravity {
+            t += &format!("gravity = {}\n", v(g));
+        }
+        if let Some(nu) = self.viscosity {
+            t += &format!("viscosity = {nu:?}\n");
+        }
+        t += &format!("background_pressure = {:?}\n", self.background_pressure);
+        t += &format!(
+            "\n[domain]\nmin = {}\nmax = {}\nperiodic = [{}, {}]\n",
+            v(self.min),
+            v(self.max),
+            self.periodic[0],
+            self.periodic[1]
+        );
+        if !self.sides.is_empty() {
+            let sides: Vec<String> = self.sides.iter().map(|s| format!("\"{s}\"")).collect();
+            t += &format!(
+                "\n[walls]\nsides = [{}]\nslip = \"{}\"\n",
+                sides.join(", "),
+                if self.free_slip {
+                    "free-slip"
+                } else {
+                    "no-slip"
+                }
+            );
+            if let Some((side, u)) = self.lid {
+                t += &format!("lid = {{ side = \"{side}\", velocity = {} }}\n", v(u));
+            }
+        }
+        let (lo, hi, u, p) = self.fluid;
+        t += &format!(
+            "\n[[fluid]]\nshape = \"box\"\nmin = {}\nmax = {}\nvelocity = {}\npressure = {}\n",
+            v(lo),
+            v(hi),
+            v(u),
+            p.map_or("\"hydrostatic\"".to_string(), |p| format!("{p:?}"))
+        );
+        t
+    }
+}
+
 impl Case<2> for UserScene {
     fn info(&self) -> &'static CaseInfo {
         self.info
