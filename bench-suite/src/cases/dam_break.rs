@@ -16,7 +16,7 @@
 //! metrics still compare with them, there being no other table in `data/`: they then measure the
 //! distance from the n^2 = 2 front, not an error.
 
-use super::user_scene::BoxScene;
+use super::user_scene::{derived, export_case, BoxLayout};
 use super::{
     jitter, json_values, open_tank, pack_rows, perturb, surface_level, unpack_rows, Case, CaseInfo,
     Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
@@ -24,7 +24,7 @@ use super::{
 use crate::metrics::rms_against;
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, KOSHIZUKA_OKA_MPS, MARTIN_MOYCE};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use sph_core::boundary::WallSlip;
 use sph_core::geometry::lattice_box;
 use sph_core::scene::fluid_from_positions;
@@ -231,43 +231,23 @@ pub fn front_position(x: &[Vector<2>], dx: f64, grid: &mut CellList<2>) -> f64 {
 
 impl Case<2> for DamBreak {
     fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
-        if perturb(params).map_or(true, |p| p > 0.0) {
-            return None;
-        }
-        let made = || -> Result<String> {
-            let setup = self.setup(params, resolution)?;
-            let s = &setup.scene;
-            let d = |k: &str| -> Result<f64> {
-                setup
-                    .derived
-                    .get(k)
-                    .and_then(|v| v.as_f64())
-                    .with_context(|| format!("the case derives no '{k}'"))
-            };
-            let text = BoxScene {
-                name: format!("{}-{resolution}", INFO.name),
-                dx: s.dx,
-                t_end: s.t_end,
-                rho0: s.rho0,
-                c0: s.c0,
-                u_ref: s.u_ref,
-                gravity: s.physics.gravity.map(|g| [g[0], g[1]]),
-                viscosity: s.physics.viscosity,
-                background_pressure: s.background_pressure,
+        export_case(self, params, resolution, |setup| {
+            Ok(BoxLayout {
                 min: [0.0, 0.0],
-                max: [d("tank_length")?, d("tank_height")?],
-                periodic: [false, false],
+                max: [
+                    derived(setup, "tank_length")?,
+                    derived(setup, "tank_height")?,
+                ],
                 sides: vec!["left", "right", "bottom"],
-                free_slip: s.physics.wall_slip == WallSlip::FreeSlip,
                 lid: None,
-                fluid: ([0.0, 0.0], [A, d("column_height")?], [0.0, 0.0], None),
-            };
-            Ok(text.text(&format!(
-                "The built-in case {} at resolution {resolution}",
-                INFO.name
-            )))
-        };
-        Some(made())
+                fluid: (
+                    [0.0, 0.0],
+                    [A, derived(setup, "column_height")?],
+                    [0.0, 0.0],
+                    None,
+                ),
+            })
+        })
     }
 
     fn info(&self) -> &'static CaseInfo {

@@ -1,14 +1,13 @@
 //! hydrostatic: water at rest in an open tank must stay at rest with `p = rho0 g (H - y)`.
 
-use super::user_scene::BoxScene;
+use super::user_scene::{derived, export_case, BoxLayout};
 use super::{
     jitter, json_values, metric_map, open_tank, pack_rows, perturb, surface_level, unpack_rows,
     Case, CaseInfo, Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
 };
 use crate::metrics::ErrorNorms;
 use crate::params::{ParamSpec, Params};
-use anyhow::{Context, Result};
-use sph_core::boundary::WallSlip;
+use anyhow::Result;
 use sph_core::diagnostics::integrals;
 use sph_core::geometry::lattice_box;
 use sph_core::scene::fluid_from_positions;
@@ -82,48 +81,16 @@ pub fn pressure_linf(profile: &[[f64; 3]], depth: f64) -> f64 {
 
 impl Case<2> for Hydrostatic {
     fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
-        if perturb(params).map_or(true, |p| p > 0.0) {
-            return None;
-        }
-        let made = || -> Result<String> {
-            let setup = self.setup(params, resolution)?;
-            let s = &setup.scene;
-            let d = |k: &str| -> Result<f64> {
-                setup
-                    .derived
-                    .get(k)
-                    .and_then(|v| v.as_f64())
-                    .with_context(|| format!("the case derives no '{k}'"))
-            };
-            let text = BoxScene {
-                name: format!("{}-{resolution}", INFO.name),
-                dx: s.dx,
-                t_end: s.t_end,
-                rho0: s.rho0,
-                c0: s.c0,
-                u_ref: s.u_ref,
-                gravity: s.physics.gravity.map(|g| [g[0], g[1]]),
-                viscosity: s.physics.viscosity,
-                background_pressure: s.background_pressure,
+        export_case(self, params, resolution, |setup| {
+            let width = derived(setup, "tank_width")?;
+            Ok(BoxLayout {
                 min: [0.0, 0.0],
-                max: [d("tank_width")?, d("tank_height")?],
-                periodic: [false, false],
+                max: [width, derived(setup, "tank_height")?],
                 sides: vec!["left", "right", "bottom"],
-                free_slip: s.physics.wall_slip == WallSlip::FreeSlip,
                 lid: None,
-                fluid: (
-                    [0.0, 0.0],
-                    [d("tank_width")?, params.f64("depth")?],
-                    [0.0, 0.0],
-                    None,
-                ),
-            };
-            Ok(text.text(&format!(
-                "The built-in case {} at resolution {resolution}",
-                INFO.name
-            )))
-        };
-        Some(made())
+                fluid: ([0.0, 0.0], [width, params.f64("depth")?], [0.0, 0.0], None),
+            })
+        })
     }
 
     fn info(&self) -> &'static CaseInfo {

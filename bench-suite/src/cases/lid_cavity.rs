@@ -5,7 +5,7 @@
 //! wcsph default options: `hdx=1.5`, no shifting (measured figures in
 //! [`LidCavity::default_options`]).
 
-use super::user_scene::BoxScene;
+use super::user_scene::{export_case, BoxLayout};
 use super::{
     box_walls, jitter, json_values, pack_rows, perturb, sample_line, unpack_rows, Case, CaseInfo,
     Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
@@ -13,7 +13,7 @@ use super::{
 use crate::metrics::{linear_fit, rms_against};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, GHIA_RE1000_U, GHIA_RE1000_V, GHIA_RE100_U, GHIA_RE100_V};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use sph_core::boundary::WallSlip;
 use sph_core::diagnostics::integrals;
 use sph_core::geometry::lattice_box;
@@ -95,49 +95,20 @@ pub fn default_t_end(re: f64) -> f64 {
 
 impl Case<2> for LidCavity {
     fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
-        if perturb(params).map_or(true, |p| p > 0.0) {
-            return None;
-        }
-        let made = || -> Result<String> {
-            let setup = self.setup(params, resolution)?;
-            let s = &setup.scene;
-            let d = |k: &str| -> Result<f64> {
-                setup
-                    .derived
-                    .get(k)
-                    .and_then(|v| v.as_f64())
-                    .with_context(|| format!("the case derives no '{k}'"))
-            };
-            let _ = d;
-            let text = BoxScene {
-                name: format!("{}-{resolution}", INFO.name),
-                dx: s.dx,
-                t_end: s.t_end,
-                rho0: s.rho0,
-                c0: s.c0,
-                u_ref: s.u_ref,
-                gravity: None,
-                viscosity: s.physics.viscosity,
-                background_pressure: s.background_pressure,
+        export_case(self, params, resolution, |setup| {
+            Ok(BoxLayout {
                 min: [0.0, 0.0],
                 max: [1.0, 1.0],
-                periodic: [false, false],
                 sides: vec!["left", "right", "bottom", "top"],
-                free_slip: s.physics.wall_slip == WallSlip::FreeSlip,
                 lid: Some(("top", [U, 0.0])),
                 fluid: (
                     [0.0, 0.0],
                     [1.0, 1.0],
                     [0.0, 0.0],
-                    Some(s.background_pressure),
+                    Some(setup.scene.background_pressure),
                 ),
-            };
-            Ok(text.text(&format!(
-                "The built-in case {} at resolution {resolution}",
-                INFO.name
-            )))
-        };
-        Some(made())
+            })
+        })
     }
 
     fn info(&self) -> &'static CaseInfo {

@@ -584,6 +584,73 @@ pub struct BoxScene {
     pub fluid: ([f64; 2], [f64; 2], [f64; 2], Option<f64>),
 }
 
+/// The walls, the lid and the fluid of a [`BoxScene`]: what a case states beyond the built
+/// scene's constants.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoxLayout {
+    /// Domain box.
+    pub min: [f64; 2],
+    /// Domain box.
+    pub max: [f64; 2],
+    /// Wall sides.
+    pub sides: Vec<&'static str>,
+    /// A lid: its side and velocity.
+    pub lid: Option<(&'static str, [f64; 2])>,
+    /// The fluid box, its velocity and its pressure (`None`: hydrostatic).
+    pub fluid: ([f64; 2], [f64; 2], [f64; 2], Option<f64>),
+}
+
+/// A case's [`Case::scene_file`]: `None` with a jittered lattice (a scene file cannot state
+/// it), else the file of the case's scene at `resolution` laid out by `layout` (which reads
+/// the case's derived values, e.g. its tank size).
+pub fn export_case(
+    case: &dyn Case<2>,
+    params: &Params,
+    resolution: usize,
+    layout: impl FnOnce(&Setup<2>) -> Result<BoxLayout>,
+) -> Option<Result<String>> {
+    if super::perturb(params).map_or(true, |p| p > 0.0) {
+        return None;
+    }
+    let made = || -> Result<String> {
+        let setup = case.setup(params, resolution)?;
+        let l = layout(&setup)?;
+        let s = &setup.scene;
+        let name = case.info().name;
+        let file = BoxScene {
+            name: format!("{name}-{resolution}"),
+            dx: s.dx,
+            t_end: s.t_end,
+            rho0: s.rho0,
+            c0: s.c0,
+            u_ref: s.u_ref,
+            gravity: s.physics.gravity.map(|g| [g[0], g[1]]),
+            viscosity: s.physics.viscosity,
+            background_pressure: s.background_pressure,
+            min: l.min,
+            max: l.max,
+            periodic: [s.physics.periodic[0], s.physics.periodic[1]],
+            sides: l.sides,
+            free_slip: s.physics.wall_slip == WallSlip::FreeSlip,
+            lid: l.lid,
+            fluid: l.fluid,
+        };
+        Ok(file.text(&format!(
+            "The built-in case {name} at resolution {resolution}"
+        )))
+    };
+    Some(made())
+}
+
+/// A derived value of a case's setup, by name.
+pub fn derived(setup: &Setup<2>, key: &str) -> Result<f64> {
+    setup
+        .derived
+        .get(key)
+        .and_then(|v| v.as_f64())
+        .with_context(|| format!("the case derives no '{key}'"))
+}
+
 impl BoxScene {
     /// The scene file.
     pub fn text(&self, source: &str) -> String {
