@@ -176,6 +176,13 @@ pub fn run(req: &RunRequest) -> Result<RunOutput> {
     variants::require_implemented(&req.variant)?;
     if let Some(path) = &req.scene {
         let scene: &'static UserScene = Box::leak(Box::new(UserScene::load(path)?));
+        if let Some(why) = scene.unsupported(&req.variant) {
+            anyhow::bail!(
+                "{} cannot run the scene {}: {why}",
+                req.variant,
+                path.display()
+            );
+        }
         let mut req = req.clone();
         req.case = scene.info().name.to_string();
         req.output_every = req.output_every.or(scene.output_every());

@@ -88,3 +88,44 @@ fn resume_needs_a_run_folder() {
     );
     std::fs::remove_dir_all(d).unwrap();
 }
+
+#[test]
+fn a_study_resumes_an_interrupted_run_from_its_checkpoint() {
+    use bench_suite::study::{self, Study};
+    let toml = "name = \"r\"\n[[variant]]\nname = \"wcsph\"\n[[case]]\nname = \"dam-break\"\nresolutions = [8]\nt_end = 0.12\n";
+    let s = Study::parse(toml).unwrap();
+    let (a, b) = (scratch("study-a"), scratch("study-b"));
+    study::run_study(&s, &a, true).unwrap();
+    // The study's run, stopped as Ctrl-C would stop it: a checkpoint, no summary.
+    let plan = s.plan(&b);
+    let mut stop = plan[0].request.clone();
+    stop.stop_at = Some(0.05);
+    assert!(run::run(&stop).unwrap_err().is::<Interrupted>());
+    assert!(plan[0]
+        .request
+        .out
+        .as_ref()
+        .unwrap()
+        .join(CHECKPOINT_FILE)
+        .exists());
+    let records = study::run_study(&s, &b, true).unwrap();
+    assert!(records[0].summary.stable);
+    let folder = |d: &Path| d.join("runs").join("dam-break-wcsph-8");
+    for f in ["final.csv", "front.csv", "integrals.csv"] {
+        assert!(file(&folder(&a), f) == file(&folder(&b), f), "{f} differs");
+    }
+    let rows = |d: &Path| {
+        let t = file(d, "results.csv");
+        t.lines()
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                // Wall times aside.
+                [&c[..6], &c[8..]].concat().join(",")
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(rows(&a), rows(&b));
+    for d in [a, b] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}

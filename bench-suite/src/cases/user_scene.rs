@@ -19,7 +19,7 @@ use crate::params::Params;
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 use sph_core::boundary::WallSlip;
-use sph_core::geometry::lattice_box;
+use sph_core::geometry::{lattice_box, WALL_NORMAL};
 use sph_core::scene::fluid_from_positions;
 use sph_core::{ParticleSet, Physics, Scene, Solver, Vector};
 use std::collections::BTreeMap;
@@ -56,6 +56,14 @@ struct File {
     fluid: Vec<Block>,
     #[serde(default)]
     probe: Vec<ProbeSpec>,
+    #[serde(default)]
+    obstacle: Vec<ObstacleSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObstacleSpec {
+    points: Vec<[f64; 2]>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -167,6 +175,7 @@ pub struct UserScene {
     lid: Option<(usize, usize, Vector<2>)>,
     slip: WallSlip,
     probes: Vec<(String, Vector<2>)>,
+    obstacles: Vec<Region>,
 }
 
 /// The line of `key` in the file (1-based), the first after the header of `table` when one
@@ -425,6 +434,23 @@ impl UserScene {
             };
             blocks.push((region, velocity, pressure));
         }
+        let mut obstacles = Vec::new();
+        for (k, o) in file.obstacle.iter().enumerate() {
+            let which = format!("{}: [[obstacle]] {}", path.display(), k + 1);
+            if o.points.len() < 3 || o.points.iter().flatten().any(|x| !x.is_finite()) {
+                bail!("{which}: `points` must be at least three finite points");
+            }
+            let region = Region::Polygon(o.points.iter().map(|q| vec2(*q)).collect());
+            let (olo, ohi) = region.bounds();
+            if (0..2).any(|a| olo[a] < lo[a] || ohi[a] > hi[a]) {
+                bail!(
+                    "{which}: the obstacle reaches outside the domain [{:?}, {:?}]",
+                    d.min,
+                    d.max
+                );
+            }
+            obstacles.push(region);
+        }
         let mut probes = Vec::new();
         for p in &file.probe {
             let x = vec2(p.at);
@@ -472,7 +498,74 @@ impl UserScene {
             lid,
             slip,
             probes,
+            obstacles,
         })
+    }
+
+    /// Wall particles of the obstacles: the lattice points inside each polygon within the
+    /// wall thickness of its edge, with the normal towards the nearest edge point (out of
+    /// the obstacle, into the fluid).
+    fn obstacle_walls(&self, walls: &mut ParticleSet<2>) -> Result<()> {
+        if self.obstacles.is_empty() {
+            return Ok(());
+        }
+        let f = &self.file;
+        let (lo, hi) = (vec2(f.domain.min), vec2(f.domain.max));
+        let thickness = wall_layers(f.dx) as f64 * f.dx;
+        let k = match walls.vectors.iter().position(|(n, _)| n == WALL_NORMAL) {
+            Some(k) => k,
+            None => walls.add_vector(WALL_NORMAL),
+        };
+        let mut placed = 0usize;
+        for x in lattice_box(lo, hi, f.dx) {
+            let inside: Vec<usize> = (0..self.obstacles.len())
+                .filter(|&j| self.obstacles[j].contains(&x))
+                .collect();
+            let j = match inside.as_slice() {
+                [] => continue,
+                [j] => *j,
+                [a, b, ..] => bail!(
+                    "{}: [[obstacle]] {} and {} overlap (both hold the point {:?})",
+                    self.path.display(),
+                    a + 1,
+                    b + 1,
+                    [x[0], x[1]]
+                ),
+            };
+            let Region::Polygon(p) = &self.obstacles[j] else {
+                unreachable!("obstacles are polygons")
+            };
+            let nearest = (0..p.len())
+                .map(|e| {
+                    let (a, b) = (p[e], p[(e + 1) % p.len()]);
+                    let ab = b - a;
+                    let t = ((x - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
+                    a + ab * t
+                })
+                .min_by(|q, r| (q - x).norm().total_cmp(&(r - x).norm()))
+                .expect("a polygon has edges");
+            let gap = (nearest - x).norm();
+            if gap > thickness {
+                continue;
+            }
+            walls.push(x, Vector::zeros(), f.rho0, 0.0, f.rho0 * f.dx * f.dx);
+            let normal = if gap > 0.0 {
+                (nearest - x) / gap
+            } else {
+                Vector::zeros()
+            };
+            let last = walls.len() - 1;
+            walls.vectors[k].1[last] = normal;
+            placed += 1;
+        }
+        if placed == 0 {
+            bail!(
+                "{}: the obstacles hold no lattice point of spacing dx = {}: make them larger or dx smaller",
+                self.path.display(),
+                f.dx
+            );
+        }
+        Ok(())
     }
 
     /// The snapshot interval the file asks for.
@@ -497,6 +590,10 @@ impl UserScene {
             let inside: Vec<usize> = (0..self.blocks.len())
                 .filter(|&k| self.blocks[k].0.contains(&x))
                 .collect();
+            if self.obstacles.iter().any(|o| o.contains(&x)) {
+                // An obstacle displaces the fluid of the blocks it stands in.
+                continue;
+            }
             match inside.as_slice() {
                 [] => {}
                 [k] => taken.push((x, *k)),
@@ -705,12 +802,17 @@ impl Case<2> for UserScene {
         self.info
     }
 
+    fn unsupported(&self, variant: &str) -> Option<&'static str> {
+        (variant == "fvpm" && !self.obstacles.is_empty())
+            .then_some("fvpm's walls are the faces of the domain box: it cannot hold an obstacle")
+    }
+
     fn setup(&self, _params: &Params, _resolution: usize) -> Result<Setup<2>> {
         let f = &self.file;
         let (lo, hi) = (vec2(f.domain.min), vec2(f.domain.max));
         let fluid = self.fluid()?;
-        let has_walls = self.sides.iter().flatten().any(|&s| s);
-        let walls = if has_walls {
+        let has_walls = self.sides.iter().flatten().any(|&s| s) || !self.obstacles.is_empty();
+        let mut walls = if self.sides.iter().flatten().any(|&s| s) {
             let lid = self.lid;
             box_walls(lo, hi, f.dx, f.rho0, self.sides, |x| match lid {
                 Some((a, k, v)) if (k == 1 && x[a] > hi[a]) || (k == 0 && x[a] < lo[a]) => v,
@@ -719,6 +821,7 @@ impl Case<2> for UserScene {
         } else {
             ParticleSet::new()
         };
+        self.obstacle_walls(&mut walls)?;
         let ext = wall_layers(f.dx) as f64 * f.dx;
         let mut domain_min = lo;
         let mut domain_max = hi;
@@ -908,6 +1011,53 @@ mod tests {
         let n = parse(&tri).unwrap().fluid().unwrap().len();
         // Half of the 400 points, less the diagonal's.
         assert!((180..=210).contains(&n), "{n}");
+    }
+
+    #[test]
+    fn an_obstacle_carves_the_fluid_and_stands_as_walls_with_outward_normals() {
+        let text = EXAMPLE.replace(
+            "# [[obstacle]]           # a solid polygon inside the domain (wall particles; not with fvpm)\n# points = [[0.4, 0.0], [0.45, 0.0], [0.45, 0.06], [0.4, 0.06]]",
+            "[[obstacle]]\npoints = [[0.05, 0.0], [0.1, 0.0], [0.1, 0.05], [0.05, 0.05]]",
+        );
+        assert_ne!(text, EXAMPLE, "the example shows an obstacle");
+        let s = parse(&text).unwrap();
+        assert!(s.unsupported("fvpm").is_some() && s.unsupported("wcsph").is_none());
+        let sc = s
+            .setup(&Params::new("x", &[], &[]).unwrap(), 1)
+            .unwrap()
+            .scene;
+        // 5 x 5 of the column's 15 x 30 points are the obstacle's.
+        assert_eq!(sc.fluid.len(), 15 * 30 - 25);
+        let normals = sc.walls.vector(WALL_NORMAL).unwrap();
+        let mut in_obstacle = 0;
+        for (x, n) in sc.walls.x.iter().zip(normals) {
+            if x[0] > 0.05 && x[0] < 0.1 && x[1] > 0.0 && x[1] < 0.05 {
+                in_obstacle += 1;
+                assert!((n.norm() - 1.0).abs() < 1e-12, "{x:?} {n:?}");
+                // Out of the obstacle: away from its centre.
+                let c = Vector::<2>::new(0.075, 0.025);
+                assert!(n.dot(&(x - c)) >= 0.0, "{x:?} {n:?}");
+            }
+        }
+        assert_eq!(
+            in_obstacle, 25,
+            "a 5 x 5 obstacle is thinner than the wall layers: all of it"
+        );
+        let two = text.replace(
+            "[[obstacle]]",
+            "[[obstacle]]\npoints = [[0.06, 0.0], [0.09, 0.0], [0.09, 0.03]]\n[[obstacle]]",
+        );
+        assert!(
+            err(&two).contains("[[obstacle]] 1 and 2 overlap"),
+            "{}",
+            err(&two)
+        );
+        let out = text.replace("[0.1, 0.05], [0.05, 0.05]]", "[0.1, 0.5], [0.05, 0.05]]");
+        assert!(
+            err(&out).contains("the obstacle reaches outside the domain"),
+            "{}",
+            err(&out)
+        );
     }
 
     #[test]
