@@ -30,6 +30,7 @@ fn exported_cases_build_the_built_in_scene_exactly() {
         ("dam-break", vec![], 8),
         ("dam-break", set("nu", "1e-6"), 9),
         ("hydrostatic", vec![], 8),
+        ("dam-break-impact", vec![], 6),
         ("lid-cavity", set("re", "400"), 10),
     ] {
         let AnyCase::Two(c) = cases::find(case).unwrap() else {

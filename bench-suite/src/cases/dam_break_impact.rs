@@ -2,6 +2,7 @@
 //! the right wall (Colagrossi & Landrini 2003); the wall pressure at y = 0.2 H is compared
 //! with Buchner's (2002) measurements, time scaled as `t sqrt(g / H)` (the data file's note).
 
+use super::user_scene::{derived, export_case, BoxLayout};
 use super::{
     json_values, metric_map, open_tank, pack_rows, unpack_rows, Case, CaseInfo, Curve, Observer,
     ObserverState, Outcome, Setup,
@@ -71,6 +72,19 @@ pub fn probe_metrics(t: &[f64], p: &[f64]) -> (Option<f64>, f64) {
 }
 
 impl Case<2> for DamBreakImpact {
+    fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
+        export_case(self, params, resolution, |setup| {
+            Ok(BoxLayout {
+                min: [0.0, 0.0],
+                // The tank is open: the domain's top is the walls' top.
+                max: [derived(setup, "tank_length")?, setup.scene.domain_max[1]],
+                sides: vec!["left", "right", "bottom"],
+                lid: None,
+                fluid: ([0.0, 0.0], [2.0 * H, H], [0.0, 0.0], None),
+            })
+        })
+    }
+
     fn info(&self) -> &'static CaseInfo {
         &INFO
     }

@@ -706,7 +706,7 @@ pub fn export_case(
     resolution: usize,
     layout: impl FnOnce(&Setup<2>) -> Result<BoxLayout>,
 ) -> Option<Result<String>> {
-    if super::perturb(params).map_or(true, |p| p > 0.0) {
+    if super::perturb(params).is_ok_and(|p| p > 0.0) {
         return None;
     }
     let made = || -> Result<String> {
