@@ -765,6 +765,12 @@ pub fn write(name: &str, description: &str, records: &[RunRecord], out: &Path) -
             let _ = writeln!(html, "<figure><a href=\"{dir_name}/{png}\"><img src=\"{dir_name}/{png}\" alt=\"{0}\"></a><figcaption>{0}</figcaption></figure>", html_escape(caption));
         }
     }
+    write_pages(out, &md, html)
+}
+
+/// Closes the HTML page and writes `REPORT.md` and `index.html` into `out` (a study's report
+/// and the stress report).
+pub(crate) fn write_pages(out: &Path, md: &str, mut html: String) -> Result<()> {
     html.push_str("</body></html>\n");
     std::fs::write(out.join("REPORT.md"), md).context("writing REPORT.md")?;
     std::fs::write(out.join("index.html"), html).context("writing index.html")?;

@@ -7,7 +7,7 @@ use crate::cases;
 use crate::history;
 use crate::plot::{Chart, Series, Style};
 use crate::records::read_summary;
-use crate::report::{html_escape, read_curve};
+use crate::report::{html_escape, read_curve, write_pages};
 use crate::stress::{StressRow, Test, HYDROSTATIC_VELOCITY_BOUND};
 use crate::variants;
 use anyhow::{Context, Result};
@@ -452,10 +452,7 @@ pub fn write(title: &str, rows: &[StressRow], out: &Path) -> Result<()> {
             html_escape(caption)
         );
     }
-    html.push_str("</body></html>\n");
-    std::fs::write(out.join("REPORT.md"), md).context("writing REPORT.md")?;
-    std::fs::write(out.join("index.html"), html).context("writing index.html")?;
-    Ok(())
+    write_pages(out, &md, html)
 }
 
 #[cfg(test)]

@@ -237,15 +237,19 @@ fn restart_and_thread_count_leave_the_result_unchanged() {
 #[test]
 fn three_dimensional_shear_wave_conserves_and_decays() {
     use sph_core::geometry::lattice_box;
+    use sph_core::scene::fluid_from_positions;
     use sph_core::{ParticleSet, Physics};
     // 10 a side: the periodic pair search needs at least three cells of twice the radius.
     let n = 10;
     let dx = 1.0 / n as f64;
-    let mut fluid = ParticleSet::<3>::new();
-    for x in lattice_box(Vector::<3>::zeros(), Vector::<3>::from_element(1.0), dx) {
-        let v = Vector::<3>::new((2.0 * std::f64::consts::PI * x[1]).sin(), 0.0, 0.0);
-        fluid.push(x, v, 1.0, 0.0, dx.powi(3));
-    }
+    let pts = lattice_box(Vector::<3>::zeros(), Vector::<3>::from_element(1.0), dx);
+    let fluid = fluid_from_positions(
+        &pts,
+        dx,
+        1.0,
+        |x| Vector::<3>::new((2.0 * std::f64::consts::PI * x[1]).sin(), 0.0, 0.0),
+        |_| 0.0,
+    );
     let scene = Scene {
         name: "shear-3d".into(),
         domain_min: Vector::<3>::zeros(),

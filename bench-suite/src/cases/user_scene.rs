@@ -502,6 +502,22 @@ impl UserScene {
         })
     }
 
+    /// The one region of `regions` that holds `x`, if any; two that hold it overlap, an
+    /// error that names them (`what`: `[[fluid]] blocks`, `[[obstacle]]`).
+    fn holder(&self, regions: &[Region], x: &Vector<2>, what: &str) -> Result<Option<usize>> {
+        let mut inside = (0..regions.len()).filter(|&k| regions[k].contains(x));
+        match (inside.next(), inside.next()) {
+            (Some(a), Some(b)) => bail!(
+                "{}: {what} {} and {} overlap (both hold the point {:?})",
+                self.path.display(),
+                a + 1,
+                b + 1,
+                [x[0], x[1]]
+            ),
+            (k, _) => Ok(k),
+        }
+    }
+
     /// Wall particles of the obstacles: the lattice points inside each polygon within the
     /// wall thickness of its edge, with the normal towards the nearest edge point (out of
     /// the obstacle, into the fluid).
@@ -518,19 +534,8 @@ impl UserScene {
         };
         let mut placed = 0usize;
         for x in lattice_box(lo, hi, f.dx) {
-            let inside: Vec<usize> = (0..self.obstacles.len())
-                .filter(|&j| self.obstacles[j].contains(&x))
-                .collect();
-            let j = match inside.as_slice() {
-                [] => continue,
-                [j] => *j,
-                [a, b, ..] => bail!(
-                    "{}: [[obstacle]] {} and {} overlap (both hold the point {:?})",
-                    self.path.display(),
-                    a + 1,
-                    b + 1,
-                    [x[0], x[1]]
-                ),
+            let Some(j) = self.holder(&self.obstacles, &x, "[[obstacle]]")? else {
+                continue;
             };
             let Region::Polygon(p) = &self.obstacles[j] else {
                 unreachable!("obstacles are polygons")
@@ -584,39 +589,28 @@ impl UserScene {
         let f = &self.file;
         let (lo, hi) = (vec2(f.domain.min), vec2(f.domain.max));
         let g = f.gravity.map(vec2);
-        let mut taken = Vec::new();
+        let regions: Vec<Region> = self.blocks.iter().map(|b| b.0.clone()).collect();
+        let mut taken: Vec<Vec<Vector<2>>> = vec![Vec::new(); self.blocks.len()];
         let mut set = ParticleSet::new();
         for x in lattice_box(lo, hi, f.dx) {
-            let inside: Vec<usize> = (0..self.blocks.len())
-                .filter(|&k| self.blocks[k].0.contains(&x))
-                .collect();
             if self.obstacles.iter().any(|o| o.contains(&x)) {
                 // An obstacle displaces the fluid of the blocks it stands in.
                 continue;
             }
-            match inside.as_slice() {
-                [] => {}
-                [k] => taken.push((x, *k)),
-                [a, b, ..] => bail!(
-                    "{}: [[fluid]] blocks {} and {} overlap (both hold the point {:?})",
-                    self.path.display(),
-                    a + 1,
-                    b + 1,
-                    [x[0], x[1]]
-                ),
+            if let Some(k) = self.holder(&regions, &x, "[[fluid]] blocks")? {
+                taken[k].push(x);
             }
         }
-        if taken.is_empty() {
+        if taken.iter().all(Vec::is_empty) {
             bail!(
                 "{}: the [[fluid]] blocks hold no lattice point of spacing dx = {}: make them larger or dx smaller",
                 self.path.display(),
                 f.dx
             );
         }
-        for (x, k) in taken {
-            let (region, v, p) = &self.blocks[k];
-            let p = match (p, g) {
-                (Pressure::Constant(p), _) => *p,
+        for ((region, v, p), pts) in self.blocks.iter().zip(&taken) {
+            let pressure: Box<dyn Fn(&Vector<2>) -> f64> = match (*p, g) {
+                (Pressure::Constant(p), _) => Box::new(move |_| p),
                 (Pressure::Hydrostatic, Some(g)) => {
                     let up = -g / g.norm();
                     let (blo, bhi) = region.bounds();
@@ -631,12 +625,15 @@ impl UserScene {
                     .iter()
                     .map(|c| up.dot(c))
                     .fold(f64::NEG_INFINITY, f64::max);
-                    f.rho0 * g.norm() * (top - up.dot(&x)).max(0.0)
+                    let (rho0, g) = (f.rho0, g.norm());
+                    Box::new(move |x| rho0 * g * (top - up.dot(x)).max(0.0))
                 }
                 (Pressure::Hydrostatic, None) => unreachable!("checked in parse"),
             };
-            let one = fluid_from_positions(&[x], f.dx, f.rho0, |_| *v, |_| p);
-            set.push(one.x[0], one.v[0], one.rho[0], one.p[0], one.m[0]);
+            let block = fluid_from_positions(pts, f.dx, f.rho0, |_| *v, pressure);
+            for i in 0..block.len() {
+                set.push(block.x[i], block.v[i], block.rho[i], block.p[i], block.m[i]);
+            }
         }
         Ok(set)
     }
