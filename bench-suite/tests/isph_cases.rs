@@ -38,13 +38,6 @@ const KNOWN_BLOW_UPS: &[KnownBlowUp] = &[
         case: "dam-break-impact",
         stable_until: 1.0,
     },
-    // A surface particle leaves the domain through the top after about 6.5 of the 10 periods
-    // (period 0.80 s). Measured at N = 12: t = 5.24 s (N = 10: 3.74 s, N = 16: 5.31 s,
-    // N = 20: 5.41 s).
-    KnownBlowUp {
-        case: "standing-wave",
-        stable_until: 4.0,
-    },
 ];
 
 fn run_isph(case: &str, resolution: usize, t_end: Option<f64>) -> RunSummary {

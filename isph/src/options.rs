@@ -39,10 +39,66 @@ impl Choice for SourceChoice {
 }
 sph_core::choice_str!(SourceChoice);
 
+/// Where the first-order term of the SPH Laplacian is corrected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LaplacianCorrection {
+    /// At every particle: the PPE operator is then exact for linear pressures on any
+    /// arrangement, and a hydrostatic field stays the solution as the particles move.
+    All,
+    /// Only where the free surface cuts the support.
+    Surface,
+    /// Nowhere (the plain Morris Laplacian).
+    Off,
+}
+
+impl Choice for LaplacianCorrection {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            "all",
+            LaplacianCorrection::All,
+            "at every particle (exact for linear pressures on any arrangement)",
+        ),
+        (
+            "surface",
+            LaplacianCorrection::Surface,
+            "only where the free surface cuts the support",
+        ),
+        ("off", LaplacianCorrection::Off, "plain Morris Laplacian"),
+    ];
+}
+sph_core::choice_str!(LaplacianCorrection);
+
+/// How the particles are moved over a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Advection {
+    /// Drift-kick-drift (Stoermer-Verlet): half a step with the old velocity, the projection
+    /// at that midpoint, half a step with the new velocity. Symplectic and second order.
+    Leapfrog,
+    /// The projection at the step's start, then the mean of the old and new velocities
+    /// (Lind et al. 2012).
+    Trapezoid,
+}
+
+impl Choice for Advection {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            "leapfrog",
+            Advection::Leapfrog,
+            "drift-kick-drift: the projection at the half-step positions (symplectic)",
+        ),
+        (
+            "trapezoid",
+            Advection::Trapezoid,
+            "projection at the start, move with the mean velocity (Lind et al. 2012)",
+        ),
+    ];
+}
+sph_core::choice_str!(Advection);
+
 /// The declaration of every ISPH option, one place each: name, type and range, default,
 /// help. `bench-suite list --variant isph` prints them; [`IsphOptions::from_map`] takes them.
 pub mod decl {
-    use super::SourceChoice;
+    use super::{Advection, LaplacianCorrection, SourceChoice};
     use crate::linear::SolverChoice;
     use sph_core::options::{OptionSpec, Range};
 
@@ -113,11 +169,11 @@ pub mod decl {
         0.5,
         "distance of the free surface outside its particles, in spacings",
     );
-    /// `surface_correction`.
-    pub const SURFACE_CORRECTION: OptionSpec = OptionSpec::flag(
-        "surface_correction",
-        true,
-        "first-order Laplacian correction where the free surface cuts the support",
+    /// `laplacian_correction`.
+    pub const LAPLACIAN_CORRECTION: OptionSpec = OptionSpec::choice_from_scene::<LaplacianCorrection>(
+        "laplacian_correction",
+        "all with gravity, else surface",
+        "where the first-order Laplacian term is corrected (previous pressure gradient)",
     );
     /// `wall_flux`.
     pub const WALL_FLUX: OptionSpec = OptionSpec::flag(
@@ -125,6 +181,15 @@ pub mod decl {
         true,
         "the normal-velocity part of the wall pressure condition",
     );
+    /// `wall_separation`.
+    pub const WALL_SEPARATION: OptionSpec = OptionSpec::flag(
+        "wall_separation",
+        false,
+        "with a free surface, the wall flux only for fluid moving towards a wall",
+    );
+    /// `advection`.
+    pub const ADVECTION: OptionSpec =
+        OptionSpec::choice::<Advection>("advection", "leapfrog", "particle motion over a step");
     /// `max_speed_ratio`.
     pub const MAX_SPEED_RATIO: OptionSpec = sph_core::frame::MAX_SPEED_RATIO;
 }
@@ -144,8 +209,10 @@ pub const OPTIONS: &[OptionSpec] = &[
     decl::GRAD_CORRECTION,
     decl::SURFACE_THRESHOLD,
     decl::SURFACE_OFFSET,
-    decl::SURFACE_CORRECTION,
+    decl::LAPLACIAN_CORRECTION,
     decl::WALL_FLUX,
+    decl::WALL_SEPARATION,
+    decl::ADVECTION,
     decl::MAX_SPEED_RATIO,
 ];
 
@@ -180,12 +247,17 @@ pub struct IsphOptions {
     /// Distance of the free surface outside its particles, in spacings (`surface_offset`):
     /// the surface particles hold the hydrostatic pressure of that depth.
     pub surface_offset: f64,
-    /// First-order correction of the Laplacian where the free surface cuts the support, with
-    /// the previous pressure gradient (`surface_correction`).
-    pub surface_correction: bool,
+    /// Where the first-order term of the Laplacian is corrected, with the previous pressure
+    /// gradient (`laplacian_correction`).
+    pub laplacian_correction: LaplacianCorrection,
     /// The normal-velocity part of the wall pressure condition (`wall_flux`, see
     /// `ppe::WallFlux`).
     pub wall_flux: bool,
+    /// With a free surface, the wall flux only for fluid moving towards a wall, so that the
+    /// fluid may leave it (`wall_separation`).
+    pub wall_separation: bool,
+    /// How the particles move over a step (`advection`).
+    pub advection: Advection,
     /// Largest allowed speed over the scene's reference speed before the run is declared
     /// diverged (`max_speed_ratio`).
     pub max_speed_ratio: f64,
@@ -196,7 +268,7 @@ impl IsphOptions {
     /// keys and values outside the declared ranges.
     pub fn from_map<const D: usize>(
         opts: &mut OptionMap,
-        _scene: &Scene<D>,
+        scene: &Scene<D>,
     ) -> Result<Self, SolverError> {
         use decl::*;
         let o = Self {
@@ -213,8 +285,21 @@ impl IsphOptions {
             grad_correction: opts.flag(&GRAD_CORRECTION)?,
             surface_threshold: opts.real(&SURFACE_THRESHOLD)?,
             surface_offset: opts.real(&SURFACE_OFFSET)?,
-            surface_correction: opts.flag(&SURFACE_CORRECTION)?,
+            // With gravity the pressure has a large linear part, which the plain Laplacian
+            // gets wrong on a disordered arrangement (see `sources`); without, the lagged
+            // gradient adds nothing measurable (taylor-green N = 50: velocity_l1 0.0020 all,
+            // 0.0022 surface) and costs a gradient sweep a step.
+            laplacian_correction: opts.choice_or(
+                &LAPLACIAN_CORRECTION,
+                if scene.physics.gravity.is_some() {
+                    LaplacianCorrection::All
+                } else {
+                    LaplacianCorrection::Surface
+                },
+            )?,
             wall_flux: opts.flag(&WALL_FLUX)?,
+            wall_separation: opts.flag(&WALL_SEPARATION)?,
+            advection: opts.choice(&ADVECTION)?,
             max_speed_ratio: opts.real(&MAX_SPEED_RATIO)?,
         };
         opts.finish()?;

@@ -75,8 +75,9 @@ pub struct WallFlux<'a, const D: usize> {
     pub wall_v: &'a [Vector<D>],
     /// Unit wall normals, pointing into the fluid.
     pub wall_normal: &'a [Vector<D>],
-    /// Only fluid moving towards the wall counts: with a free surface the fluid may leave a
-    /// wall (air takes its place), and the two-sided condition would hold it there by suction.
+    /// Only fluid moving towards the wall counts, so that the fluid may leave the wall (air
+    /// taking its place; the solver's `wall_separation`, off by default). It makes the
+    /// approximate projection amplify a mode in a tank at rest (isph's tests).
     pub one_sided: bool,
 }
 

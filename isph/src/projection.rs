@@ -1,11 +1,17 @@
 //! One projection step (Cummins & Rudman 1999; Lind, Xu, Stansby & Rogers 2012): predict,
 //! find the free surface, assemble and solve the pressure Poisson equation, correct the
 //! velocity with the pressure gradient `u = u* - dt grad p / rho0` (renormalised where the
-//! moment matrix is well conditioned, `sph_core::terms::gradient`), move the particles with
-//! the mean of the old and new velocities, shift them.
+//! moment matrix is well conditioned, `sph_core::terms::gradient`), move the particles and
+//! shift them. The default motion is drift-kick-drift (Stoermer-Verlet): half a step with
+//! the old velocity, the projection at those positions, half a step with the new one. It is
+//! symplectic, so an oscillation (a surface wave, particles about a hydrostatic balance) is
+//! neither damped nor amplified by the time stepping; moving with the mean of the old and
+//! new velocities after a projection at the step's start (Lind et al. 2012, `advection =
+//! trapezoid`) amplifies it by `1 + (omega dt)^2 / 2` a step.
 
 use crate::linear::SolveReport;
 use crate::method::{Isph, Surface, MIN_MOMENT_EIGENVALUE};
+use crate::options::Advection;
 use crate::ppe::{assemble, Ppe, PpeInput, Role};
 use sph_core::boundary::WallSlip;
 use sph_core::frame::Frame;
@@ -35,6 +41,19 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         dt: f64,
     ) -> Result<SolveReport, SolverError> {
         self.dt = dt;
+        let leapfrog = self.opts.advection == Advection::Leapfrog;
+        if leapfrog {
+            // Drift: the projection sees the half-step positions.
+            frame.timed("integrate", |frame| {
+                let spec = frame.fluid_list.spec().clone();
+                let f = &mut frame.fluid;
+                for (x, v) in f.x.iter_mut().zip(&f.v) {
+                    *x += v * (0.5 * dt);
+                    spec.wrap(x);
+                }
+            });
+            frame.invalidate_index();
+        }
         if !frame.index_current() {
             // ISPH carries no per-particle arrays between steps: nothing to reorder with
             // the fluid.
@@ -93,7 +112,11 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             let shifting = self.opts.shifting;
             let f = &mut frame.fluid;
             for (i, (x, (v0, v1))) in f.x.iter_mut().zip(v_old.iter().zip(&f.v)).enumerate() {
-                *x += (v0 + v1) * (0.5 * dt);
+                *x += if leapfrog {
+                    v1 * (0.5 * dt)
+                } else {
+                    (v0 + v1) * (0.5 * dt)
+                };
                 if shifting {
                     *x += self.shift[i];
                 }
@@ -117,7 +140,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             fluid_v: &self.u_adv,
             wall_v: &frame.walls.v,
             wall_normal: &self.wall_normal,
-            one_sided: frame.free_surface,
+            one_sided: frame.free_surface && self.opts.wall_separation,
         });
         let wall_gradient = &self.wall_gradient;
         assemble(&PpeInput {

@@ -8,7 +8,7 @@
 //! mean is removed and one particle pinned.
 
 use crate::method::Isph;
-use crate::options::SourceChoice;
+use crate::options::{LaplacianCorrection, SourceChoice};
 use crate::ppe::Role;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
@@ -19,10 +19,21 @@ use sph_core::{Kernel, KernelShape, Vector};
 impl<K: KernelShape, const D: usize> Isph<K, D> {
     /// Sources of `-lap p = b` and the role of each fluid particle.
     pub(crate) fn sources(&mut self, frame: &Frame<K, D>, dt: f64) {
-        // Where the support is cut by the free surface the Laplacian of a linear field is not
-        // zero: the first-order term (sum_j a_ij r_ij) . grad p is moved to the source, with
-        // the gradient of the previous pressure.
-        let lagged = frame.free_surface && self.opts.surface_correction;
+        // Where the support is cut by the free surface, or the particles are not on a
+        // lattice, the Laplacian of a linear field is not zero: the first-order term
+        // (sum_j a_ij r_ij) . grad p is moved to the source, with the gradient of the
+        // previous pressure. Left uncorrected, a hydrostatic pressure on a disordered
+        // arrangement is no longer the solution, and the spurious pressure moves the
+        // particles further (measured: a tank at rest with walls on all sides, velocities
+        // growing from round-off at 7 per second; a periodic channel between two walls the
+        // same; corrected, they stay at round-off).
+        let correction = self.opts.laplacian_correction;
+        let lagged = match correction {
+            LaplacianCorrection::All => true,
+            LaplacianCorrection::Surface => frame.free_surface,
+            LaplacianCorrection::Off => false,
+        };
+        let everywhere = correction == LaplacianCorrection::All;
         let mut dry = std::mem::take(&mut self.dry);
         self.dry_walls(frame, &mut dry);
         self.dry = dry;
@@ -54,12 +65,12 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let glr = &gl;
         let dry = &self.dry;
         let flux = has_walls && self.opts.wall_flux;
-        let one_sided = frame.free_surface;
+        let one_sided = frame.free_surface && self.opts.wall_separation;
         let normals = &self.wall_normal;
         par_gather(&mut self.source, |i, out| {
             let xi = f.x[i];
             let ui = us[i];
-            let cut = lagged && surf[i].div_r < near;
+            let cut = lagged && (everywhere || surf[i].div_r < near);
             // The first-order term where the support is cut (zero elsewhere).
             let first_order = |acc: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
                 if !cut || r <= 0.0 {

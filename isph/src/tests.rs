@@ -255,3 +255,81 @@ fn checkpoint_restart_is_bit_for_bit() {
     }
     assert_eq!(a.fields().fluid, b.fields().fluid);
 }
+
+/// Repeated projections of one velocity field on a fixed arrangement (a step so short that
+/// the particles do not move): the ratio of the field's norm over the last projection.
+fn projection_gain(opts: &[&str]) -> f64 {
+    let scene = hydrostatic_tank(12, 0.9, 2.0);
+    let mut s = isph(&scene, opts);
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    };
+    for v in s.frame.fluid.v.iter_mut() {
+        *v = Vector::<2>::new(rnd(), rnd()) * 1e-3;
+    }
+    s.frame.accel = None;
+    let x0 = s.frame.fluid.x.clone();
+    let norm = |s: &IsphSolver<WendlandC2, 2>| {
+        s.frame
+            .fluid
+            .v
+            .iter()
+            .map(|v| v.norm_squared())
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut gain = 0.0;
+    for _ in 0..60 {
+        s.frame.fluid.x.clone_from(&x0);
+        s.frame.invalidate_index();
+        let before = norm(&s);
+        project(&mut s, 1e-7);
+        gain = norm(&s) / before;
+    }
+    gain
+}
+
+#[test]
+fn repeated_projections_do_not_amplify_a_velocity_field() {
+    // The approximate projection P = I - G L^-1 D must not grow any mode. With a free
+    // surface, the earlier defaults (the one-sided wall flux that lets fluid leave a wall,
+    // the Laplacian corrected at the surface only, trapezoidal motion) grow one by 0.18 %
+    // a projection (measured 1.0018 after 60), a mode that then grows from round-off in a
+    // tank at rest. The defaults keep P contractive (measured 0.989).
+    let two_sided = projection_gain(&["shifting=off"]);
+    let one_sided = projection_gain(&[
+        "shifting=off",
+        "wall_separation=on",
+        "laplacian_correction=surface",
+        "advection=trapezoid",
+    ]);
+    println!("gain per projection: defaults {two_sided:.6}, earlier defaults {one_sided:.6}");
+    assert!(two_sided < 1.0, "defaults: gain {two_sided}");
+    assert!(one_sided > 1.0, "earlier defaults: gain {one_sided}");
+}
+
+#[test]
+fn a_tank_at_rest_stays_at_rest_over_a_long_run() {
+    // Fifteen seconds, 2.5 times the hydrostatic case's end time. With the earlier defaults
+    // (Laplacian correction at the surface only, one-sided wall flux, trapezoidal motion) the
+    // largest speed grew from round-off by a factor 10 every 1.7 s and passed 1e-3 m/s
+    // before t = 15 (N = 12); now it stays at round-off.
+    let (g, h) = (9.81, 0.9);
+    let scene = hydrostatic_tank(10, h, 2.0);
+    let mut s = isph(&scene, &[]);
+    s.set_end_time(15.0);
+    let mut worst = 0.0f64;
+    while s.time() < 15.0 - 1e-9 {
+        s.step().unwrap();
+        worst = worst.max(s.frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max));
+    }
+    println!(
+        "largest speed over 15 s: {worst:.3e} m/s in {} steps",
+        s.steps()
+    );
+    assert!(worst < 1e-4 * (g * h).sqrt(), "largest speed {worst}");
+}
