@@ -1,5 +1,5 @@
 //! Criterion benchmarks of the pressure Poisson equation: assembly and each linear solver
-//! (BiCGSTAB, CG, Cholesky, LU; the Krylov solvers from zero to a tolerance of 1e-8, each
+//! (BiCGSTAB, CG, AMG-CG, Cholesky, LU; the Krylov solvers from zero to a tolerance of 1e-8, each
 //! solver's iteration count printed first), on a 2D periodic lattice with a slightly
 //! jittered Taylor-Green-like source, at 10k and 100k particles (one pinned particle fixes
 //! the level).
@@ -94,6 +94,7 @@ fn bench_ppe(c: &mut Criterion) {
         for choice in [
             SolverChoice::Bicgstab,
             SolverChoice::Cg,
+            SolverChoice::AmgCg,
             SolverChoice::Cholesky,
             SolverChoice::Lu,
         ] {

@@ -29,6 +29,7 @@
 // `!(x > 0.0)` is deliberate: it is true for NaN as well.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod amg;
 pub mod linear;
 pub mod method;
 pub mod options;

@@ -8,6 +8,7 @@
 //! Every solver reports the true relative residual `||b - A x|| / ||b||`, computed here
 //! with the assembled matrix, not the solver's own estimate.
 
+use crate::amg::Amg;
 use faer::linalg::solvers::Solve;
 use faer::sparse::{SparseColMat, Triplet};
 use faer::{Mat, Side};
@@ -15,7 +16,7 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// Rows below this length run serially (rayon overhead).
-const PAR_MIN: usize = 4096;
+pub(crate) const PAR_MIN: usize = 4096;
 
 /// A square sparse matrix in compressed rows, with its diagonal kept apart for Jacobi.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -203,7 +204,8 @@ pub struct SolveReport {
     pub iterations: u32,
     /// True relative residual `||b - A x|| / ||b||` of the returned solution.
     pub residual: f64,
-    /// Seconds spent factorising (direct solvers; 0 for Krylov).
+    /// Seconds spent factorising (direct solvers) or setting up the preconditioner (`amg-cg`;
+    /// 0 for the other Krylov solvers).
     pub factorisation_s: f64,
     /// Seconds spent solving (triangular solves, or the Krylov iterations).
     pub solve_s: f64,
@@ -229,6 +231,8 @@ pub enum SolverChoice {
     /// Jacobi-preconditioned conjugate gradients (the operator must be symmetric positive
     /// definite).
     Cg,
+    /// Conjugate gradients preconditioned by a smoothed-aggregation multigrid V-cycle.
+    AmgCg,
 }
 
 impl sph_core::options::Choice for SolverChoice {
@@ -253,6 +257,11 @@ impl sph_core::options::Choice for SolverChoice {
             SolverChoice::Cg,
             "Jacobi-preconditioned conjugate gradients",
         ),
+        (
+            "amg-cg",
+            SolverChoice::AmgCg,
+            "conjugate gradients preconditioned by a smoothed-aggregation multigrid V-cycle",
+        ),
     ];
 }
 sph_core::choice_str!(SolverChoice);
@@ -265,6 +274,7 @@ impl SolverChoice {
             Self::Cholesky => Box::new(FaerCholesky),
             Self::Bicgstab => Box::new(Bicgstab { tol, max_iter }),
             Self::Cg => Box::new(Cg::new(tol, max_iter)),
+            Self::AmgCg => Box::new(AmgCg::new(tol, max_iter)),
         }
     }
 }
@@ -433,8 +443,78 @@ impl LinearSolver for Bicgstab {
     }
 }
 
-/// Conjugate gradients (Hestenes & Stiefel 1952) with a Jacobi (diagonal) preconditioner, for
-/// a symmetric positive definite matrix; the initial guess taken from `x`.
+/// A preconditioner `M^-1` of conjugate gradients: symmetric positive definite, built from the
+/// matrix once a solve.
+pub trait Preconditioner: Send + Sync {
+    /// The solver's `--opt solver=` name with this preconditioner.
+    fn solver_name(&self) -> &'static str;
+    /// Prepares `M^-1` for `a` (its diagonal is positive and finite).
+    fn setup(&mut self, a: &SparseSystem) -> Result<(), String>;
+    /// Whether the setup time is reported as factorisation time (otherwise it is part of
+    /// the solve time).
+    fn setup_is_factorisation(&self) -> bool {
+        true
+    }
+    /// `z = M^-1 r`, `a` the matrix of the last setup.
+    fn apply(&mut self, a: &SparseSystem, r: &[f64], z: &mut [f64]);
+}
+
+/// The Jacobi (diagonal) preconditioner.
+#[derive(Clone, Debug, Default)]
+pub struct Jacobi {
+    inv_d: Vec<f64>,
+}
+
+impl Preconditioner for Jacobi {
+    fn solver_name(&self) -> &'static str {
+        "cg"
+    }
+    fn setup(&mut self, a: &SparseSystem) -> Result<(), String> {
+        jacobi_inverse(&a.diag, &mut self.inv_d);
+        Ok(())
+    }
+    fn setup_is_factorisation(&self) -> bool {
+        false
+    }
+    fn apply(&mut self, _a: &SparseSystem, r: &[f64], z: &mut [f64]) {
+        let inv_d = &self.inv_d;
+        axpy_into(z, |i| inv_d[i] * r[i]);
+    }
+}
+
+/// One smoothed-aggregation multigrid V-cycle ([`crate::amg`]), the hierarchy built anew
+/// for each matrix.
+#[derive(Clone, Debug, Default)]
+pub struct AmgPreconditioner {
+    amg: Option<Amg>,
+}
+
+impl AmgPreconditioner {
+    /// The hierarchy of the last setup.
+    pub fn hierarchy(&self) -> Option<&Amg> {
+        self.amg.as_ref()
+    }
+}
+
+impl Preconditioner for AmgPreconditioner {
+    fn solver_name(&self) -> &'static str {
+        "amg-cg"
+    }
+    fn setup(&mut self, a: &SparseSystem) -> Result<(), String> {
+        self.amg = Some(Amg::setup(a));
+        Ok(())
+    }
+    fn apply(&mut self, a: &SparseSystem, r: &[f64], z: &mut [f64]) {
+        self.amg
+            .as_mut()
+            .expect("AmgPreconditioner::apply before setup")
+            .apply(a, r, z);
+    }
+}
+
+/// Preconditioned conjugate gradients (Hestenes & Stiefel 1952) for a symmetric positive
+/// definite matrix, the initial guess taken from `x`; [`Cg`] with the Jacobi preconditioner,
+/// [`AmgCg`] with a multigrid V-cycle.
 ///
 /// Converged when the true relative residual `||b - A x|| / ||b||` is at most `tol`: when the
 /// recursive residual gets there, the true one is computed and, if it is not there yet, it
@@ -444,24 +524,31 @@ impl LinearSolver for Bicgstab {
 /// diagonal, anything non-finite: the matrix is not SPD, or the data is bad) is an error.
 ///
 /// The work vectors live in the struct and are reused from solve to solve. On an error, `x`
-/// holds the last iterate.
+/// holds the last iterate. The multigrid setup time is reported as factorisation time.
 #[derive(Clone, Debug, Default)]
-pub struct Cg {
+pub struct Pcg<M> {
     /// Relative residual to reach.
     pub tol: f64,
     /// Iteration cap.
     pub max_iter: u32,
-    inv_d: Vec<f64>,
+    /// The preconditioner.
+    pub precond: M,
     r: Vec<f64>,
     z: Vec<f64>,
     p: Vec<f64>,
     ap: Vec<f64>,
 }
 
+/// Jacobi-preconditioned conjugate gradients (`cg`).
+pub type Cg = Pcg<Jacobi>;
+
+/// Conjugate gradients preconditioned by a smoothed-aggregation multigrid V-cycle (`amg-cg`).
+pub type AmgCg = Pcg<AmgPreconditioner>;
+
 /// Residual replacements (restarts from the true residual) allowed in one CG solve.
 const MAX_REPLACEMENTS: u32 = 20;
 
-impl Cg {
+impl<M: Default> Pcg<M> {
     /// A solver with this tolerance and iteration cap (no work vectors until the first solve).
     pub fn new(tol: f64, max_iter: u32) -> Self {
         Self {
@@ -472,23 +559,24 @@ impl Cg {
     }
 }
 
-impl LinearSolver for Cg {
+impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
     fn name(&self) -> &'static str {
-        "cg"
+        self.precond.solver_name()
     }
     fn solve(&mut self, a: &SparseSystem, b: &[f64], x: &mut [f64]) -> Result<SolveReport, String> {
         let t0 = Instant::now();
+        let name = self.precond.solver_name();
         let n = b.len();
         if a.n() != n || x.len() != n {
             return Err(format!(
-                "cg: matrix of {} rows, right-hand side of {n}, solution of {}",
+                "{name}: matrix of {} rows, right-hand side of {n}, solution of {}",
                 a.n(),
                 x.len()
             ));
         }
         let nb = dot(b, b).sqrt();
         if !nb.is_finite() {
-            return Err("cg: the right-hand side is not finite".into());
+            return Err(format!("{name}: the right-hand side is not finite"));
         }
         if nb == 0.0 {
             x.iter_mut().for_each(|v| *v = 0.0);
@@ -499,20 +587,25 @@ impl LinearSolver for Cg {
         }
         if let Some(i) = a.diag.iter().position(|&d| !(d > 0.0 && d.is_finite())) {
             return Err(format!(
-                "cg: diagonal entry {i} is {:e}: the matrix is not positive definite",
+                "{name}: diagonal entry {i} is {:e}: the matrix is not positive definite",
                 a.diag[i]
             ));
         }
         let Self {
             tol,
             max_iter,
-            inv_d,
+            precond,
             r,
             z,
             p,
             ap,
         } = self;
-        jacobi_inverse(&a.diag, inv_d);
+        precond.setup(a)?;
+        let (factorisation_s, t1) = if precond.setup_is_factorisation() {
+            (t0.elapsed().as_secs_f64(), Instant::now())
+        } else {
+            (0.0, t0)
+        };
         for v in [&mut *r, &mut *z, &mut *p, &mut *ap] {
             v.resize(n, 0.0);
         }
@@ -520,7 +613,9 @@ impl LinearSolver for Cg {
         let mut it = 0u32;
         let mut rn = a.residual_into(x, b, r);
         if !rn.is_finite() {
-            return Err("cg: the initial residual is not finite (initial guess?)".into());
+            return Err(format!(
+                "{name}: the initial residual is not finite (initial guess?)"
+            ));
         }
         // The last true residual norm, for the replacement test, and whether `rn` is the true
         // residual of the current `x`.
@@ -529,7 +624,7 @@ impl LinearSolver for Cg {
         let mut replacements = 0;
         'restart: while rn > target && it < *max_iter {
             // (Re)start from the residual in `r`: p = z = M^-1 r.
-            axpy_into(z, |i| inv_d[i] * r[i]);
+            precond.apply(a, r, z);
             p.copy_from_slice(z);
             let mut rz = dot(r, z);
             while it < *max_iter {
@@ -538,8 +633,8 @@ impl LinearSolver for Cg {
                 let pap = dot(p, ap);
                 if !(pap > 0.0) || !pap.is_finite() {
                     return Err(format!(
-                        "cg broke down at iteration {it}: p^T A p = {pap:e} (the matrix is not \
-                         positive definite, or the data is not finite)"
+                        "{name} broke down at iteration {it}: p^T A p = {pap:e} (the matrix is \
+                         not positive definite, or the data is not finite)"
                     ));
                 }
                 let alpha = rz / pap;
@@ -549,7 +644,7 @@ impl LinearSolver for Cg {
                 rn_is_true = false;
                 if !rn.is_finite() {
                     return Err(format!(
-                        "cg broke down at iteration {it}: the residual is not finite"
+                        "{name} broke down at iteration {it}: the residual is not finite"
                     ));
                 }
                 if rn <= target {
@@ -564,7 +659,7 @@ impl LinearSolver for Cg {
                     true_rn = rn;
                     continue 'restart;
                 }
-                axpy_into(z, |i| inv_d[i] * r[i]);
+                precond.apply(a, r, z);
                 let rz_new = dot(r, z);
                 let beta = rz_new / rz;
                 rz = rz_new;
@@ -575,13 +670,13 @@ impl LinearSolver for Cg {
             rn = a.residual_into(x, b, r);
         }
         if !rn.is_finite() {
-            return Err(format!("cg diverged after {it} iterations"));
+            return Err(format!("{name} diverged after {it} iterations"));
         }
         Ok(SolveReport {
             iterations: it,
             residual: rn / nb,
-            factorisation_s: 0.0,
-            solve_s: t0.elapsed().as_secs_f64(),
+            factorisation_s,
+            solve_s: t1.elapsed().as_secs_f64(),
         })
     }
 }
@@ -778,11 +873,12 @@ mod tests {
             SolverChoice::Cholesky,
             SolverChoice::Bicgstab,
             SolverChoice::Cg,
+            SolverChoice::AmgCg,
         ] {
             assert_eq!(c.to_string().parse::<SolverChoice>(), Ok(c));
             assert_eq!(c.build(1e-8, 10).name(), c.to_string());
         }
         let e = "gmres".parse::<SolverChoice>().unwrap_err();
-        assert!(e.contains("bicgstab, cg"), "{e}");
+        assert!(e.contains("bicgstab, cg, amg-cg"), "{e}");
     }
 }

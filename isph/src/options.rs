@@ -156,7 +156,7 @@ pub struct IsphOptions {
     pub kernel: KernelChoice,
     /// Smoothing length over particle spacing (`hdx`).
     pub hdx: f64,
-    /// Linear solver (`solver`: `cg` (default), `bicgstab`, `cholesky` or `lu`).
+    /// Linear solver (`solver`: `cg` (default), `amg-cg`, `bicgstab`, `cholesky` or `lu`).
     pub solver: SolverChoice,
     /// Relative residual of the Krylov solver (`tol`).
     pub tol: f64,
@@ -245,7 +245,7 @@ mod tests {
             ("tol=0", "real in (0, 1)"),
             ("max_iter=0", "integer in [1, 4294967295]"),
             ("surface_threshold=1", "real in (0, 1)"),
-            ("solver=gmres", "lu|cholesky|bicgstab|cg"),
+            ("solver=gmres", "lu|cholesky|bicgstab|cg|amg-cg"),
             ("source=x", "div|density|blend"),
             ("wall_flux=2", "on|off"),
         ] {

@@ -388,6 +388,7 @@ mod tests {
             SolverChoice::Cholesky,
             SolverChoice::Bicgstab,
             SolverChoice::Cg,
+            SolverChoice::AmgCg,
         ] {
             let mut x = vec![0.0; b.len()];
             let tol = 1e-12;
@@ -410,7 +411,11 @@ mod tests {
             assert!((rep.residual - a.relative_residual(&x, &b)).abs() < 1e-15);
         }
         // A looser tolerance is met by the true residual, from a nonzero initial guess.
-        for choice in [SolverChoice::Bicgstab, SolverChoice::Cg] {
+        for choice in [
+            SolverChoice::Bicgstab,
+            SolverChoice::Cg,
+            SolverChoice::AmgCg,
+        ] {
             let mut x = vec![1.0; b.len()];
             let rep = choice.build(1e-6, 5000).solve(&a, &b, &mut x).unwrap();
             println!("{choice} from x = 1, tol 1e-6: {rep:?}");
