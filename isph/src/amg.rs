@@ -27,7 +27,7 @@ pub const COARSE_MAX: usize = 200;
 /// Rows of one hybrid Gauss-Seidel block.
 pub const GS_BLOCK: usize = 1024;
 /// Strength threshold `theta` of the finest level.
-pub const THETA: f64 = 0.08;
+pub const THETA: f64 = 0.05;
 /// Most levels (the coarsest included).
 const MAX_LEVELS: usize = 12;
 /// Rows of one chunk of the parallel setup.

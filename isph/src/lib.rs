@@ -13,13 +13,15 @@
 //!   from the geometry, `sph_core::geometry::WALL_NORMAL`); free-surface particles (position
 //!   divergence, Lee et al. 2008) held by a Dirichlet value ([`ppe`]).
 //! - Linear solvers behind [`linear::LinearSolver`]: faer sparse LU, faer sparse Cholesky of
-//!   the symmetrised operator, Jacobi-preconditioned BiCGSTAB (van der Vorst 1992) and
-//!   Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952), the default: one
-//!   matrix product an iteration against BiCGSTAB's two.
+//!   the symmetrised operator, Jacobi-preconditioned BiCGSTAB (van der Vorst 1992),
+//!   Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952), the default, and
+//!   conjugate gradients preconditioned by a smoothed-aggregation multigrid V-cycle (Vaněk,
+//!   Mandel & Brezina 1996; [`amg`]; `amg-cg`): about 20 times fewer iterations than
+//!   Jacobi's, half the wall time on taylor-green at N = 100.
 //!
 //! Layout: [`method`] (the state on the sph-core frame, construction, step), [`projection`]
 //! (one projection step, the pressure gradient), [`predict`], [`sources`] (PPE sources and
-//! roles), [`ppe`] (the matrix), [`linear`] (the solvers), [`walls`], [`shifting`]. The terms
+//! roles), [`ppe`] (the matrix), [`linear`] (the solvers), [`amg`] (the multigrid), [`walls`], [`shifting`]. The terms
 //! shared with other methods (Morris Laplacian, shifting, gradients, free-surface detection,
 //! wall normals) are in `sph_core::terms`.
 //!

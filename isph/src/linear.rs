@@ -1,9 +1,10 @@
 //! The sparse pressure system and the solvers behind [`LinearSolver`]: faer's sparse LU,
 //! faer's sparse Cholesky (the assembled operator is symmetric: each row is scaled by its
 //! particle volume), and, in rayon, a Jacobi-preconditioned BiCGSTAB (van der Vorst 1992)
-//! and Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952; the operator is
-//! symmetric positive definite). The two Krylov solvers share the vector kernels (`dot`,
-//! `axpy_into`, `update_each`) and the Jacobi scaling, and start from the `x` they are given.
+//! and preconditioned conjugate gradients (Hestenes & Stiefel 1952; the operator is
+//! symmetric positive definite) with a Jacobi or a multigrid ([`crate::amg`])
+//! preconditioner. The Krylov solvers share the vector kernels (`dot`, `axpy_into`,
+//! `update_each`), and start from the `x` they are given.
 //!
 //! Every solver reports the true relative residual `||b - A x|| / ||b||`, computed here
 //! with the assembled matrix, not the solver's own estimate.
@@ -600,12 +601,6 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
             p,
             ap,
         } = self;
-        precond.setup(a)?;
-        let (factorisation_s, t1) = if precond.setup_is_factorisation() {
-            (t0.elapsed().as_secs_f64(), Instant::now())
-        } else {
-            (0.0, t0)
-        };
         for v in [&mut *r, &mut *z, &mut *p, &mut *ap] {
             v.resize(n, 0.0);
         }
@@ -616,6 +611,16 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
             return Err(format!(
                 "{name}: the initial residual is not finite (initial guess?)"
             ));
+        }
+        // No preconditioner is needed when the initial guess is already converged (a flow at
+        // rest): the multigrid setup costs tens of matrix products.
+        let mut factorisation_s = 0.0;
+        if rn > target {
+            let ts = Instant::now();
+            precond.setup(a)?;
+            if precond.setup_is_factorisation() {
+                factorisation_s = ts.elapsed().as_secs_f64();
+            }
         }
         // The last true residual norm, for the replacement test, and whether `rn` is the true
         // residual of the current `x`.
@@ -676,7 +681,7 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
             iterations: it,
             residual: rn / nb,
             factorisation_s,
-            solve_s: t1.elapsed().as_secs_f64(),
+            solve_s: t0.elapsed().as_secs_f64() - factorisation_s,
         })
     }
 }
