@@ -18,7 +18,7 @@
 //! and the row chunks of the setup do not depend on the thread count, and every sum runs in a
 //! fixed order: the cycle and the setup give the same bits on one thread and on many.
 
-use crate::linear::{SparseSystem, PAR_MIN};
+use crate::linear::{update_each, SparseSystem};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -85,12 +85,12 @@ impl<'a> View<'a> {
 
     /// `y = A x`.
     pub fn mul(&self, x: &[f64], y: &mut [f64]) {
-        each_row(y, |i, yi| *yi = self.row_dot(i, x));
+        update_each(y, |i, yi| *yi = self.row_dot(i, x));
     }
 
     /// `y += A x`.
     pub fn mul_add(&self, x: &[f64], y: &mut [f64]) {
-        each_row(y, |i, yi| *yi += self.row_dot(i, x));
+        update_each(y, |i, yi| *yi += self.row_dot(i, x));
     }
 
     /// The transpose (its rows in increasing column order of `self`).
@@ -272,20 +272,6 @@ fn build_rows(
         col,
         val,
         diag,
-    }
-}
-
-/// `f(i, &mut out[i])` for every row, in rayon from [`PAR_MIN`] rows.
-fn each_row(out: &mut [f64], f: impl Fn(usize, &mut f64) + Sync) {
-    if out.len() >= PAR_MIN {
-        out.par_iter_mut()
-            .with_min_len(1024)
-            .enumerate()
-            .for_each(|(i, o)| f(i, o));
-    } else {
-        for (i, o) in out.iter_mut().enumerate() {
-            f(i, o);
-        }
     }
 }
 
@@ -544,7 +530,7 @@ impl Smoother {
         }
         // The upper part of each row, and the other blocks: x is final now.
         let x: &[f64] = x;
-        each_row(res, |i, r| {
+        update_each(res, |i, r| {
             *r -= self.dot(self.lower_end[i]..self.row_ptr[i + 1], x)
         });
     }

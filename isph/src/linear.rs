@@ -147,7 +147,7 @@ impl SparseSystem {
 }
 
 /// `f(i, &mut out[i])` for every `i` (in place: `x += alpha p`), in rayon above `PAR_MIN`.
-fn update_each(out: &mut [f64], f: impl Fn(usize, &mut f64) + Sync) {
+pub(crate) fn update_each(out: &mut [f64], f: impl Fn(usize, &mut f64) + Sync) {
     if out.len() >= PAR_MIN {
         out.par_iter_mut()
             .with_min_len(2048)
