@@ -2,11 +2,16 @@
 //!
 //! - Projection (Cummins & Rudman 1999; Lind, Xu, Stansby & Rogers 2012): predict the
 //!   velocity with the laminar viscous term (Morris, Fox & Zhu 1997) and body forces, solve
-//!   the pressure Poisson equation, correct the velocity with the pressure gradient, move the
-//!   particles with the mean of the old and new velocities, shift them (Lind et al. 2012).
+//!   the pressure Poisson equation, correct the velocity with the pressure gradient, shift
+//!   the particles (Lind et al. 2012). The step is drift-kick-drift (Stoermer-Verlet: the
+//!   projection at the half-step positions), symplectic, so that oscillations about a
+//!   hydrostatic balance are not amplified ([`options::Advection`]; Lind et al.'s motion
+//!   with the mean of the old and new velocities is the option `trapezoid`).
 //! - PPE source: velocity divergence, density invariance (Shao & Lo 2003) or a blend
 //!   ([`options::SourceChoice`]).
-//! - PPE operator: the standard SPH Laplacian, walls as dummy particles whose pressures are
+//! - PPE operator: the standard SPH Laplacian (Morris et al. 1997) with its first-order term
+//!   corrected by the previous pressure gradient at every particle with gravity, where the
+//!   free surface cuts the support otherwise ([`options::LaplacianCorrection`]), walls as dummy particles whose pressures are
 //!   unknowns tied to the fluid by the projection's Neumann condition: an Adami-type
 //!   extrapolation with gravity and wall acceleration, plus the normal-flux term
 //!   `(rho0 / dt) u . n` that takes out the fluid's normal velocity at walls at rest (normals
