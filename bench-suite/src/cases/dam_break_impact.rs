@@ -3,10 +3,7 @@
 //! with Buchner's (2002) measurements, time scaled as `t sqrt(g / H)` (the data file's note).
 
 use super::user_scene::{derived, export_case, BoxLayout};
-use super::{
-    json_values, metric_map, open_tank, pack_rows, unpack_rows, Case, CaseInfo, Curve, Observer,
-    ObserverState, Outcome, Setup,
-};
+use super::{json_values, metric_map, open_tank, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::metrics::{first_rise, moving_average, rms_against};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, BUCHNER};
@@ -165,14 +162,7 @@ struct ProbeObserver {
 }
 
 impl Observer<2> for ProbeObserver {
-    fn save(&self) -> ObserverState {
-        vec![pack_rows("rows", &self.rows)]
-    }
-
-    fn load(&mut self, state: &ObserverState) -> Result<()> {
-        self.rows = unpack_rows(state, "rows")?;
-        Ok(())
-    }
+    super::table_state!(rows);
 
     fn record(&mut self, solver: &dyn Solver<2>) {
         let p = solver.probe(&self.at).map_or(0.0, |q| q.p);

@@ -2,10 +2,7 @@
 //! (Monaghan 1994, J. Comput. Phys. 110:399). The flow stays `u = -A x`, `v = A y` with
 //! semi-axes `a` and `1/a`, `dA/dt = A^2 (a^4 - 1)/(a^4 + 1)`, `da/dt = -a A`.
 
-use super::{
-    json_values, metric_map, pack_rows, unpack_rows, Case, CaseInfo, Curve, Observer,
-    ObserverState, Outcome, Setup,
-};
+use super::{json_values, metric_map, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::metrics::rms;
 use crate::params::{ParamSpec, Params};
 use anyhow::Result;
@@ -312,14 +309,7 @@ struct DropObserver {
 }
 
 impl Observer<2> for DropObserver {
-    fn save(&self) -> ObserverState {
-        vec![pack_rows("rows", &self.rows)]
-    }
-
-    fn load(&mut self, state: &ObserverState) -> Result<()> {
-        self.rows = unpack_rows(state, "rows")?;
-        Ok(())
-    }
+    super::table_state!(rows);
 
     fn record(&mut self, solver: &dyn Solver<2>) {
         let t = solver.time();

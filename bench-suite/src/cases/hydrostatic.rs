@@ -2,8 +2,8 @@
 
 use super::user_scene::{derived, export_case, BoxLayout};
 use super::{
-    jitter, json_values, metric_map, open_tank, pack_rows, perturb, surface_level, unpack_rows,
-    Case, CaseInfo, Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
+    jitter, json_values, metric_map, open_tank, perturb, surface_level, Case, CaseInfo, Curve,
+    Observer, Outcome, Setup, PERTURB_PARAM,
 };
 use crate::metrics::ErrorNorms;
 use crate::params::{ParamSpec, Params};
@@ -171,14 +171,7 @@ struct RestObserver {
 }
 
 impl Observer<2> for RestObserver {
-    fn save(&self) -> ObserverState {
-        vec![pack_rows("rows", &self.rows)]
-    }
-
-    fn load(&mut self, state: &ObserverState) -> Result<()> {
-        self.rows = unpack_rows(state, "rows")?;
-        Ok(())
-    }
+    super::table_state!(rows);
 
     fn record(&mut self, solver: &dyn Solver<2>) {
         let t = solver.time();

@@ -7,8 +7,8 @@
 
 use super::user_scene::{export_case, BoxLayout};
 use super::{
-    box_walls, jitter, json_values, pack_rows, perturb, sample_line, unpack_rows, Case, CaseInfo,
-    Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
+    box_walls, jitter, json_values, perturb, sample_line, Case, CaseInfo, Curve, Observer, Outcome,
+    Setup, PERTURB_PARAM,
 };
 use crate::metrics::{linear_fit, rms_against};
 use crate::params::{ParamSpec, Params};
@@ -203,14 +203,7 @@ pub fn is_steady(energy: &[Vec<f64>]) -> bool {
 }
 
 impl Observer<2> for CavityObserver {
-    fn save(&self) -> ObserverState {
-        vec![pack_rows("energy", &self.energy)]
-    }
-
-    fn load(&mut self, state: &ObserverState) -> Result<()> {
-        self.energy = unpack_rows(state, "energy")?;
-        Ok(())
-    }
+    super::table_state!(energy);
 
     fn record(&mut self, solver: &dyn Solver<2>) {
         let i = integrals(solver.fields().fluid, solver.time(), RHO0, None);

@@ -131,6 +131,22 @@ pub fn unpack_rows(state: &ObserverState, name: &str) -> Result<Vec<Vec<f64>>> {
     Ok(data.chunks(width).map(<[f64]>::to_vec).collect())
 }
 
+/// `save` and `load` of an [`Observer`] whose whole state is one table of rows, the field
+/// `$field` (saved under its own name): `impl Observer<2> for X { table_state!(rows); ... }`.
+macro_rules! table_state {
+    ($field:ident) => {
+        fn save(&self) -> $crate::cases::ObserverState {
+            vec![$crate::cases::pack_rows(stringify!($field), &self.$field)]
+        }
+
+        fn load(&mut self, state: &$crate::cases::ObserverState) -> anyhow::Result<()> {
+            self.$field = $crate::cases::unpack_rows(state, stringify!($field))?;
+            Ok(())
+        }
+    };
+}
+pub(crate) use table_state;
+
 /// An optional number as a one-row table (`[]` or `[[v]]`).
 pub fn pack_option(name: &str, v: Option<f64>) -> (String, Vec<f64>) {
     pack_rows(name, &v.map(|v| vec![vec![v]]).unwrap_or_default())

@@ -12,8 +12,8 @@
 //! transport-velocity formulation.
 
 use super::{
-    jitter, json_values, metric_map, pack_rows, perturb, unpack_rows, Case, CaseInfo, Curve,
-    Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
+    jitter, json_values, metric_map, perturb, Case, CaseInfo, Curve, Observer, Outcome, Setup,
+    PERTURB_PARAM,
 };
 use crate::metrics::{weighted_mean, ErrorNorms};
 use crate::params::{ParamSpec, Params};
@@ -232,14 +232,7 @@ struct DecayObserver {
 }
 
 impl Observer<2> for DecayObserver {
-    fn save(&self) -> ObserverState {
-        vec![pack_rows("rows", &self.rows)]
-    }
-
-    fn load(&mut self, state: &ObserverState) -> Result<()> {
-        self.rows = unpack_rows(state, "rows")?;
-        Ok(())
-    }
+    super::table_state!(rows);
 
     fn record(&mut self, solver: &dyn Solver<2>) {
         let t = solver.time();

@@ -11,10 +11,7 @@
 //! periodic axis, no fluid, a probe outside the domain, a scene too large for the machine.
 //! Each message names the file, the line and the key, and says what is expected.
 
-use super::{
-    box_walls, pack_rows, unpack_rows, wall_layers, Case, CaseInfo, Curve, Observer, ObserverState,
-    Outcome, Setup,
-};
+use super::{box_walls, wall_layers, Case, CaseInfo, Curve, Observer, Outcome, Setup};
 use crate::params::Params;
 use anyhow::{bail, Context, Result};
 use serde::Deserialize;
@@ -907,14 +904,7 @@ struct ProbeObserver {
 }
 
 impl Observer<2> for ProbeObserver {
-    fn save(&self) -> ObserverState {
-        vec![pack_rows("rows", &self.rows)]
-    }
-
-    fn load(&mut self, state: &ObserverState) -> Result<()> {
-        self.rows = unpack_rows(state, "rows")?;
-        Ok(())
-    }
+    super::table_state!(rows);
 
     fn record(&mut self, solver: &dyn Solver<2>) {
         if self.probes.is_empty() {
