@@ -30,25 +30,41 @@ struct KnownBlowUp {
     stable_until: f64,
 }
 
-/// The known isph blow-ups at these resolutions.
-const KNOWN_BLOW_UPS: &[KnownBlowUp] = &[
-    // Spray particles driven to 20-30 m/s after the impact, then a particle leaves the
-    // domain (README: t = 0.55 s at N = 40). Measured at N = 10: t = 1.36 s (N = 16: 1.16 s).
-    KnownBlowUp {
-        case: "dam-break-impact",
-        stable_until: 1.0,
-    },
-];
+/// The known isph blow-ups at these resolutions: none since the scan of the free surface
+/// (dam-break-impact runs to its end at N = 10; at N = 16-40 it still stops at the speed
+/// bound, t = 0.9-1.3 s: README).
+const KNOWN_BLOW_UPS: &[KnownBlowUp] = &[];
 
 fn run_isph(case: &str, resolution: usize, t_end: Option<f64>) -> RunSummary {
+    run_isph_with(case, resolution, t_end, &[], &[], |_| ())
+}
+
+/// Runs isph with case parameters `set` and method `options`; `inspect` sees the output
+/// folder before it is removed.
+fn run_isph_with(
+    case: &str,
+    resolution: usize,
+    t_end: Option<f64>,
+    set: &[(&str, &str)],
+    options: &[(&str, &str)],
+    inspect: impl FnOnce(&std::path::Path),
+) -> RunSummary {
+    let pairs = |kv: &[(&str, &str)]| -> Vec<(String, String)> {
+        kv.iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect()
+    };
     let out = std::env::temp_dir().join(format!(
-        "bench-suite-isph-{}-{case}-{resolution}",
-        std::process::id()
+        "bench-suite-isph-{}-{case}-{resolution}-{}",
+        std::process::id(),
+        set.len() + options.len()
     ));
     let req = RunRequest {
         case: case.into(),
         variant: "isph".into(),
         resolution: Some(resolution),
+        set: pairs(set),
+        options: pairs(options),
         t_end,
         out: Some(out.clone()),
         ..Default::default()
@@ -56,6 +72,7 @@ fn run_isph(case: &str, resolution: usize, t_end: Option<f64>) -> RunSummary {
     let s = run(&req)
         .unwrap_or_else(|e| panic!("isph on {case} does not start: {e:#}"))
         .summary;
+    inspect(&out);
     let _ = std::fs::remove_dir_all(&out);
     s
 }
@@ -115,4 +132,63 @@ fn isph_runs_every_case_it_supports() {
     }
     // Every case but shock-tube (incompressible isph has no acoustic waves to capture).
     assert_eq!(ran, CASES.len() - 1);
+}
+
+/// The stress test's disorder at 10 % (`bench-suite stress hydrostatic`): with the threshold
+/// on div r alone, the jittered top-right corner particle, whose wall above the water fills
+/// part of its support, was not on the surface, held 1110 Pa instead of 276 and was thrown out
+/// of the tank at t = 3.6 s; the scan of Marrone et al. (2010) finds it (N = 16: largest speed
+/// 0.061 sqrt(gH) at t_end).
+#[test]
+fn a_jittered_tank_keeps_its_water() {
+    let jitter = [("perturb", "0.1")];
+    let s = run_isph_with("hydrostatic", 16, None, &jitter, &[], |_| ());
+    assert_stable_with_finite_metrics(&s);
+    assert!(s.errors["max_velocity"] < 0.2, "{:?}", s.errors);
+    let old = run_isph_with(
+        "hydrostatic",
+        16,
+        None,
+        &jitter,
+        &[("surface_detection", "divergence")],
+        |_| (),
+    );
+    assert!(
+        !old.stable,
+        "the threshold alone now survives: {:?}",
+        old.errors
+    );
+}
+
+/// The back wall (issue 14): the water column must slide down the left wall as it collapses,
+/// not leave it. With the threshold on div r alone, the residual height at N = 40 fell by
+/// 0.35 from one sample to the next at tau = 1.72 and reached 0.11; with the scan it declines
+/// smoothly (at most 0.004 a sample) to 0.39 at the case's end (wcsph: 0.43), within 0.04 of
+/// wcsph's over the run. Lower resolutions do not show the drop, hence N = 40 (about 20 s).
+#[test]
+fn the_dam_break_column_keeps_touching_the_back_wall() {
+    let mut curve = Vec::new();
+    let s = run_isph_with("dam-break", 40, None, &[], &[], |out| {
+        let text = std::fs::read_to_string(out.join("height.csv")).expect("height.csv");
+        curve = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let mut it = l.split(',').map(|v| v.parse::<f64>().unwrap());
+                (it.next().unwrap(), it.next().unwrap())
+            })
+            .collect();
+    });
+    assert_stable_with_finite_metrics(&s);
+    let &(tau_end, _) = curve.last().expect("a height curve");
+    assert!(tau_end > 2.2, "the curve ends at tau = {tau_end}");
+    for w in curve.windows(2) {
+        let ((t0, h0), (t1, h1)) = (w[0], w[1]);
+        assert!(
+            h0 - h1 < 0.02,
+            "H falls from {h0} to {h1} between tau = {t0} and {t1}"
+        );
+    }
+    let lowest = curve.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
+    assert!(lowest > 0.3, "H falls to {lowest}");
 }

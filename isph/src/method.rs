@@ -79,6 +79,8 @@ pub struct Isph<K: KernelShape, const D: usize> {
     /// The velocities before the correction (positions move with the mean), reused.
     pub(crate) v_old: Vec<Vector<D>>,
     pub(crate) surface: Vec<Surface<D>>,
+    /// Whether each particle is on the free surface (`surface_detection`).
+    pub(crate) on_surface: Vec<bool>,
     pub(crate) shift: Vec<Vector<D>>,
     pub(crate) wall_state: Vec<WallState<D>>,
     pub(crate) role: Vec<Role>,
@@ -127,6 +129,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             wall_gradient: Vec::new(),
             v_old: Vec::with_capacity(n),
             surface: vec![Surface::default(); n],
+            on_surface: vec![false; n],
             shift: vec![Vector::zeros(); n],
             wall_state: vec![
                 WallState {

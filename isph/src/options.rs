@@ -95,10 +95,37 @@ impl Choice for Advection {
 }
 sph_core::choice_str!(Advection);
 
+/// How the free-surface particles are found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SurfaceDetection {
+    /// The threshold, and where the position divergence shows a cut support but not below the
+    /// threshold, no fluid in the scan region outside the particle along its normal (Marrone
+    /// et al. 2010): catches a corner whose walls fill part of its support.
+    Scan,
+    /// A threshold on the position divergence alone (`surface_threshold`, Lee et al. 2008).
+    Divergence,
+}
+
+impl Choice for SurfaceDetection {
+    const VALUES: &'static [(&'static str, Self, &'static str)] = &[
+        (
+            "scan",
+            SurfaceDetection::Scan,
+            "below surface_threshold, or a cut support with no fluid in the scan region (Marrone et al. 2010)",
+        ),
+        (
+            "divergence",
+            SurfaceDetection::Divergence,
+            "div r below surface_threshold (Lee et al. 2008)",
+        ),
+    ];
+}
+sph_core::choice_str!(SurfaceDetection);
+
 /// The declaration of every ISPH option, one place each: name, type and range, default,
 /// help. `bench-suite list --variant isph` prints them; [`IsphOptions::from_map`] takes them.
 pub mod decl {
-    use super::{Advection, LaplacianCorrection, SourceChoice};
+    use super::{Advection, LaplacianCorrection, SourceChoice, SurfaceDetection};
     use crate::linear::SolverChoice;
     use sph_core::options::{OptionSpec, Range};
 
@@ -155,6 +182,12 @@ pub mod decl {
         true,
         "renormalised pressure gradient in the velocity correction",
     );
+    /// `surface_detection`.
+    pub const SURFACE_DETECTION: OptionSpec = OptionSpec::choice::<SurfaceDetection>(
+        "surface_detection",
+        "scan",
+        "how the free-surface particles are found",
+    );
     /// `surface_threshold`.
     pub const SURFACE_THRESHOLD: OptionSpec = OptionSpec::real(
         "surface_threshold",
@@ -207,6 +240,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     decl::SHIFT_COEFF,
     decl::CFL,
     decl::GRAD_CORRECTION,
+    decl::SURFACE_DETECTION,
     decl::SURFACE_THRESHOLD,
     decl::SURFACE_OFFSET,
     decl::LAPLACIAN_CORRECTION,
@@ -241,6 +275,8 @@ pub struct IsphOptions {
     pub cfl: f64,
     /// Renormalised pressure gradient in the velocity correction (`grad_correction`).
     pub grad_correction: bool,
+    /// How the free-surface particles are found (`surface_detection`).
+    pub surface_detection: SurfaceDetection,
     /// Free-surface threshold on the position divergence, as a fraction of the dimension
     /// (`surface_threshold`, Lee et al. 2008 use 1.5 / 2 in 2D).
     pub surface_threshold: f64,
@@ -283,6 +319,7 @@ impl IsphOptions {
             shift_coeff: opts.real(&SHIFT_COEFF)?,
             cfl: opts.real(&CFL)?,
             grad_correction: opts.flag(&GRAD_CORRECTION)?,
+            surface_detection: opts.choice(&SURFACE_DETECTION)?,
             surface_threshold: opts.real(&SURFACE_THRESHOLD)?,
             surface_offset: opts.real(&SURFACE_OFFSET)?,
             // With gravity the pressure has a large linear part, which the plain Laplacian

@@ -11,12 +11,12 @@
 
 use crate::linear::SolveReport;
 use crate::method::{Isph, Surface, MIN_MOMENT_EIGENVALUE};
-use crate::options::Advection;
+use crate::options::{Advection, SurfaceDetection};
 use crate::ppe::{assemble, Ppe, PpeInput, Role};
 use sph_core::boundary::WallSlip;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
-use sph_core::terms::free_surface::position_divergence;
+use sph_core::terms::free_surface::{mark_free_surface, position_divergence};
 use sph_core::terms::gradient::{moment_term, renormalise_guarded, scalar_term, Mat};
 use sph_core::terms::wall_normals::estimate_wall_normals;
 use sph_core::{KernelShape, SolverError, Vector};
@@ -62,6 +62,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let n = frame.fluid.len();
         self.u_star.resize(n, Vector::zeros());
         self.surface.resize(n, Surface::default());
+        self.on_surface.resize(n, false);
         self.shift.resize(n, Vector::zeros());
         self.role.resize(n, Role::Unknown);
         self.source.resize(n, 0.0);
@@ -94,7 +95,23 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                     &frame.walls.vol,
                     &frame.wall_list,
                     &mut self.surface,
-                )
+                );
+                match self.opts.surface_detection {
+                    SurfaceDetection::Scan => mark_free_surface(
+                        &frame.kernel,
+                        self.opts.surface_threshold,
+                        &self.surface,
+                        &frame.fluid.x,
+                        &frame.fluid_list,
+                        &mut self.on_surface,
+                    ),
+                    SurfaceDetection::Divergence => {
+                        let limit = self.opts.surface_threshold * D as f64;
+                        for (on, s) in self.on_surface.iter_mut().zip(&self.surface) {
+                            *on = s.div_r < limit;
+                        }
+                    }
+                }
             });
         }
         frame.timed("ppe_sources", |frame| self.sources(frame, dt));

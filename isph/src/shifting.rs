@@ -34,7 +34,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let surf = &self.surface;
         let free_surface = frame.free_surface;
         let near = NEAR_FRACTION * D as f64;
-        let limit = self.opts.surface_threshold * D as f64;
+        let on_surface = &self.on_surface;
         par_gather(&mut self.shift, |i, out| {
             let xi = f.x[i];
             let pair = |c: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
@@ -56,7 +56,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             }
             let mut s = -c * coef;
             if free_surface && surf[i].div_r < near {
-                s = free_surface_rule(s, &surf[i].normal, surf[i].div_r < limit);
+                s = free_surface_rule(s, &surf[i].normal, on_surface[i]);
             }
             // Never towards a wall (the free-surface tangent at a wall corner points into it).
             let an = away.norm();

@@ -124,11 +124,10 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         });
         self.grad_p = gl;
         // Roles: free-surface particles hold the pressure of the layer above them.
-        let limit = self.opts.surface_threshold * D as f64;
         let depth = self.opts.surface_offset * frame.dx;
         let mut any_dirichlet = false;
         for i in 0..frame.fluid.len() {
-            self.role[i] = if frame.free_surface && self.surface[i].div_r < limit {
+            self.role[i] = if frame.free_surface && self.on_surface[i] {
                 any_dirichlet = true;
                 // The surface lies `depth` above the particle where it faces up; the normal
                 // is only a kernel estimate (tilted at walls), so its tilt enters smoothly.
