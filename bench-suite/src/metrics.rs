@@ -1,5 +1,8 @@
 //! Error measures shared by the cases (CASES.md, common rules): weighted relative norms,
-//! RMS differences and linear interpolation of sampled curves.
+//! RMS differences, linear interpolation of sampled curves, and the particle-scale noise of a
+//! field about its local linear fit.
+
+use sph_core::{CellList, Vector};
 
 /// Accumulates the sums behind the relative norms of a field `f` against its exact value `f_e`:
 /// `L1 = sum w|f - f_e| / sum w|f_e|`, `L2 = sqrt(sum w |f - f_e|^2 / sum w |f_e|^2)`,
@@ -185,6 +188,60 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     (sxx > 0.0).then(|| (sxy / sxx, my - sxy / sxx * mx))
 }
 
+/// The particle-scale noise of a field: the RMS over the particles of `f_i - a_i`, where
+/// `a_i + b_i . (x - x_i)` is the least-squares plane through the neighbours within `radius`
+/// weighted by the Wendland C2 kernel of that support (the particle itself included). Exact
+/// for a linear field, at a free surface too, so a smooth field gives nearly zero and only
+/// the part of `f` that varies from particle to particle counts. Particles with fewer than
+/// four neighbours besides themselves (loose drops) are left out, and so are those whose fit is singular (all
+/// neighbours on a line). `grid` is rebuilt on `x`; its radius must be at least `radius`.
+/// `None` when no particle has a fit.
+pub fn noise_about_linear_fit(
+    x: &[Vector<2>],
+    f: &[f64],
+    grid: &mut CellList<2>,
+    radius: f64,
+) -> Option<f64> {
+    grid.build(x);
+    let (mut sum, mut count) = (0.0, 0usize);
+    for (i, xi) in x.iter().enumerate() {
+        // Normal equations of the weighted fit in (1, dx, dy).
+        let mut m = nalgebra::Matrix3::<f64>::zeros();
+        let mut rhs = nalgebra::Vector3::<f64>::zeros();
+        let mut n = 0usize;
+        grid.for_each_neighbour(xi, x, radius, |j, _, r| {
+            let q = 1.0 - r / radius;
+            let w = q.powi(4) * (4.0 * r / radius + 1.0);
+            let d = x[j] - xi;
+            let basis = nalgebra::Vector3::new(1.0, d[0], d[1]);
+            m += basis * basis.transpose() * w;
+            rhs += basis * (w * f[j]);
+            n += 1;
+        });
+        if n < 5 {
+            continue;
+        }
+        // Scaled so that the conditioning test does not depend on the units of x.
+        let s = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
+            1.0,
+            1.0 / radius,
+            1.0 / radius,
+        ));
+        let ms = s * m * s;
+        let Some(inv) = ms.try_inverse() else {
+            continue;
+        };
+        if ms.norm() * inv.norm() > 1e8 {
+            continue;
+        }
+        let coef = s * inv * s * rhs;
+        let e = f[i] - coef[0];
+        sum += e * e;
+        count += 1;
+    }
+    (count > 0).then(|| (sum / count as f64).sqrt())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,5 +303,62 @@ mod tests {
         assert!(linear_fit(&[1.0, 1.0], &[0.0, 1.0]).is_none());
         let ramp = moving_average(&t, &t, 0.1);
         assert!((ramp[50] - 0.5).abs() < 1e-9 && (ramp[0] - 0.025).abs() < 1e-9);
+    }
+
+    #[test]
+    fn noise_about_the_linear_fit_is_zero_for_a_plane_and_finds_a_checkerboard() {
+        // In metres and in millimetres: the fit's conditioning test must not see the units.
+        for dx in [0.1, 1e-3] {
+            checkerboard_on_a_plane(dx);
+        }
+    }
+
+    fn checkerboard_on_a_plane(dx: f64) {
+        use sph_core::GridSpec;
+        let mut x = Vec::new();
+        let mut parity = Vec::new();
+        let mut seed = 99_u64;
+        let mut jitter = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            0.2 * dx * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+        };
+        for i in 0..20 {
+            for j in 0..10 {
+                let p = Vector::<2>::new(
+                    (i as f64 + 0.5) * dx + jitter(),
+                    (j as f64 + 0.5) * dx + jitter(),
+                );
+                x.push(p);
+                parity.push(if (i + j) % 2 == 0 { 1.0 } else { -1.0 });
+            }
+        }
+        // A loose drop far away is left out.
+        x.push(Vector::<2>::new(50.0, 50.0) * dx);
+        parity.push(1.0);
+        let spec = GridSpec::new(
+            Vector::<2>::new(-10.0, -10.0) * dx,
+            Vector::<2>::new(60.0, 60.0) * dx,
+            2.0 * dx,
+            [false, false],
+        )
+        .unwrap();
+        let mut grid = CellList::new(spec);
+        let plane: Vec<f64> = x
+            .iter()
+            .map(|p| 3.0 + (-2.0 * p[0] + 7.0 * p[1]) / dx)
+            .collect();
+        let n = noise_about_linear_fit(&x, &plane, &mut grid, 2.0 * dx).unwrap();
+        assert!(n < 1e-12, "{n}");
+        // A checkerboard of amplitude 0.01 on top: the fit averages it out, so the noise is of
+        // the amplitude's order.
+        let noisy: Vec<f64> = plane
+            .iter()
+            .zip(&parity)
+            .map(|(f, s)| f + 0.01 * s)
+            .collect();
+        let n = noise_about_linear_fit(&x, &noisy, &mut grid, 2.0 * dx).unwrap();
+        assert!(n > 0.005 && n < 0.015, "{n}");
     }
 }

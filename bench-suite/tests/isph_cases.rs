@@ -192,3 +192,31 @@ fn the_dam_break_column_keeps_touching_the_back_wall() {
     let lowest = curve.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
     assert!(lowest > 0.3, "H falls to {lowest}");
 }
+
+/// Issue 14: isph's dam-break pressure was noise (particle pressures spanning +-1.5e5 Pa
+/// against a hydrostatic scale of 2.9e3). `pressure_noise`, the mean over the run of the
+/// pressure's RMS about its local linear fit, must stay within 3 times wcsph's. Measured at
+/// N = 16: isph 0.0156, wcsph 0.0281; at N = 40: 0.0115 and 0.0110 (README).
+#[test]
+fn the_dam_break_pressure_is_no_noisier_than_three_times_wcsph() {
+    let noise = |variant: &str| {
+        let out = std::env::temp_dir().join(format!(
+            "bench-suite-noise-{}-{variant}",
+            std::process::id()
+        ));
+        let req = RunRequest {
+            case: "dam-break".into(),
+            variant: variant.into(),
+            resolution: Some(16),
+            out: Some(out.clone()),
+            ..Default::default()
+        };
+        let s = run(&req).expect("dam-break runs").summary;
+        let _ = std::fs::remove_dir_all(&out);
+        assert!(s.stable, "{variant}: {:?}", s.failure);
+        s.errors["pressure_noise"]
+    };
+    let (isph, wcsph) = (noise("isph"), noise("wcsph"));
+    assert!(isph.is_finite() && wcsph > 0.0);
+    assert!(isph < 3.0 * wcsph, "isph {isph} against wcsph {wcsph}");
+}

@@ -2,7 +2,9 @@
 //! (Martin & Moyce 1952; Koshizuka & Oka 1996). The surge front is compared with Martin &
 //! Moyce's Table 2 as it is (`front_rms`), after the time delay that fits it best
 //! (`front_shift`, `front_rms_shifted`), and with the MPS front of Koshizuka & Oka
-//! (`front_rms_mps`).
+//! (`front_rms_mps`). `pressure_noise` measures the particle-to-particle scatter of the
+//! pressure, as a mean over the run and at the end (issue 14: isph's pressures spanned +-1.5e5 Pa against a hydrostatic
+//! scale of 2.9e3).
 //!
 //! Inviscid models with an instant release lead the experiment by a time offset (the gate's
 //! removal), not a speed error: the MPS front leads the table by 0.25-0.3 in T at Z = 2-4 with the
@@ -21,7 +23,7 @@ use super::{
     jitter, json_values, open_tank, pack_rows, perturb, surface_level, unpack_rows, Case, CaseInfo,
     Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
 };
-use crate::metrics::rms_against;
+use crate::metrics::{noise_about_linear_fit, rms_against};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, KOSHIZUKA_OKA_MPS, MARTIN_MOYCE};
 use anyhow::Result;
@@ -52,6 +54,13 @@ pub const SHIFT_RANGE: (f64, f64) = (0.0, 0.5);
 pub const FRONT_NEIGHBOURS: usize = 3;
 /// Neighbour radius of the front test, in spacings.
 pub const FRONT_RADIUS: f64 = 2.0;
+/// The pressure noise: the RMS of the particle pressures about their local linear fit within
+/// this many spacings (`metrics::noise_about_linear_fit`), over `rho0 g` times the column
+/// height. A smooth pressure gives nearly zero; particle-to-particle scatter counts.
+/// `pressure_noise` is its mean over the recorded samples, `pressure_noise_end` its value at
+/// the end, when the front meets the right wall (the impact's first instant: one sample, and
+/// in an incompressible model a pressure impulse over one step).
+pub const NOISE_RADIUS: f64 = FRONT_RADIUS;
 
 const PARAMS: &[ParamSpec] = &[
     ParamSpec {
@@ -78,6 +87,8 @@ static INFO: CaseInfo = CaseInfo {
         "front_rms_mps",
         "front_shift",
         "front_rms_shifted",
+        "pressure_noise",
+        "pressure_noise_end",
     ],
 };
 
@@ -328,10 +339,12 @@ impl Case<2> for DamBreak {
         )?;
         let observer = SurgeObserver {
             dx,
+            column,
             height,
             grid: CellList::new(spec),
             front: Vec::new(),
             wall: Vec::new(),
+            noise: Vec::new(),
         };
         Ok(Setup {
             scene,
@@ -341,13 +354,27 @@ impl Case<2> for DamBreak {
     }
 }
 
-/// Records the front (`front.csv`) and the water height on the left wall (`height.csv`).
+/// Records the front (`front.csv`), the water height on the left wall (`height.csv`) and the
+/// pressure noise (`pressure_noise.csv`).
 struct SurgeObserver {
     dx: f64,
+    /// The column's initial height (`rho0 g column` scales the pressure).
+    column: f64,
     height: f64,
     grid: CellList<2>,
     front: Vec<Vec<f64>>,
     wall: Vec<Vec<f64>>,
+    noise: Vec<Vec<f64>>,
+}
+
+impl SurgeObserver {
+    /// The pressure noise of the present state over `rho0 g column` ([`NOISE_RADIUS`]).
+    fn pressure_noise(&mut self, solver: &dyn Solver<2>) -> Option<f64> {
+        let fluid = &solver.fields().fluid;
+        let radius = NOISE_RADIUS * self.dx;
+        noise_about_linear_fit(&fluid.x, &fluid.p, &mut self.grid, radius)
+            .map(|n| n / (RHO0 * G * self.column))
+    }
 }
 
 impl Observer<2> for SurgeObserver {
@@ -355,12 +382,14 @@ impl Observer<2> for SurgeObserver {
         vec![
             pack_rows("front", &self.front),
             pack_rows("wall", &self.wall),
+            pack_rows("noise", &self.noise),
         ]
     }
 
     fn load(&mut self, state: &ObserverState) -> Result<()> {
         self.front = unpack_rows(state, "front")?;
         self.wall = unpack_rows(state, "wall")?;
+        self.noise = unpack_rows(state, "noise")?;
         Ok(())
     }
 
@@ -378,6 +407,9 @@ impl Observer<2> for SurgeObserver {
             0.25 * self.dx,
         );
         self.wall.push(vec![t * (G / A).sqrt(), h / (2.0 * A)]);
+        if let Some(noise) = self.pressure_noise(solver) {
+            self.noise.push(vec![t * (2.0 * G / A).sqrt(), noise]);
+        }
     }
 
     fn finish(&mut self, solver: Option<&dyn Solver<2>>) -> Outcome {
@@ -398,6 +430,15 @@ impl Observer<2> for SurgeObserver {
                 metrics.insert("front_rms_shifted".to_string(), fit.rms);
             }
         }
+        if let Some(solver) = solver {
+            if let Some(noise) = self.pressure_noise(solver) {
+                metrics.insert("pressure_noise_end".to_string(), noise);
+            }
+            if !self.noise.is_empty() {
+                let mean = self.noise.iter().map(|r| r[1]).sum::<f64>() / self.noise.len() as f64;
+                metrics.insert("pressure_noise".to_string(), mean);
+            }
+        }
         let curves = vec![
             Curve {
                 file: "front.csv",
@@ -408,6 +449,11 @@ impl Observer<2> for SurgeObserver {
                 file: "height.csv",
                 header: &["tau", "H"],
                 rows: std::mem::take(&mut self.wall),
+            },
+            Curve {
+                file: "pressure_noise.csv",
+                header: &["T", "noise"],
+                rows: std::mem::take(&mut self.noise),
             },
         ];
         Outcome { metrics, curves }
