@@ -82,6 +82,8 @@ pub struct Isph<K: KernelShape, const D: usize> {
     /// Whether each particle is on the free surface (`surface_detection`).
     pub(crate) on_surface: Vec<bool>,
     pub(crate) shift: Vec<Vector<D>>,
+    /// Velocity gradients for the shift's Taylor correction (`shift_correct`).
+    pub(crate) grad_v: Vec<sph_core::terms::gradient::Mat<D>>,
     pub(crate) wall_state: Vec<WallState<D>>,
     pub(crate) role: Vec<Role>,
     pub(crate) source: Vec<f64>,
@@ -131,6 +133,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             surface: vec![Surface::default(); n],
             on_surface: vec![false; n],
             shift: vec![Vector::zeros(); n],
+            grad_v: Vec::new(),
             wall_state: vec![
                 WallState {
                     p: 0.0,

@@ -169,6 +169,12 @@ pub mod decl {
         2.0,
         "shifting coefficient A in dr = -A h U dt grad C",
     );
+    /// `shift_correct`.
+    pub const SHIFT_CORRECT: OptionSpec = OptionSpec::flag(
+        "shift_correct",
+        false,
+        "correct the velocity for the shift by a Taylor step, u += (grad u) dr (Lind et al. 2012)",
+    );
     /// `cfl`.
     pub const CFL: OptionSpec = OptionSpec::real(
         "cfl",
@@ -238,6 +244,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     decl::DENSITY_RELAX,
     decl::SHIFTING,
     decl::SHIFT_COEFF,
+    decl::SHIFT_CORRECT,
     decl::CFL,
     decl::GRAD_CORRECTION,
     decl::SURFACE_DETECTION,
@@ -271,6 +278,8 @@ pub struct IsphOptions {
     pub shifting: bool,
     /// Shifting coefficient A in `dr = -A h U dt grad C` (`shift_coeff`).
     pub shift_coeff: f64,
+    /// Correct the velocity for the shift by a Taylor step (`shift_correct`).
+    pub shift_correct: bool,
     /// Advective CFL number (`cfl`): `dt = cfl h / U`.
     pub cfl: f64,
     /// Renormalised pressure gradient in the velocity correction (`grad_correction`).
@@ -317,6 +326,7 @@ impl IsphOptions {
             density_relax: opts.real(&DENSITY_RELAX)?,
             shifting: opts.flag(&SHIFTING)?,
             shift_coeff: opts.real(&SHIFT_COEFF)?,
+            shift_correct: opts.flag(&SHIFT_CORRECT)?,
             cfl: opts.real(&CFL)?,
             grad_correction: opts.flag(&GRAD_CORRECTION)?,
             surface_detection: opts.choice(&SURFACE_DETECTION)?,

@@ -124,6 +124,9 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         frame.timed("correct", |frame| self.correct(frame, dt));
         if self.opts.shifting {
             frame.timed("shifting", |frame| self.shifting_pass(frame, dt));
+            if self.opts.shift_correct {
+                frame.timed("shifting", |frame| self.shift_velocity_correction(frame));
+            }
         }
         frame.timed("integrate", |frame| {
             let shifting = self.opts.shifting;

@@ -1,12 +1,17 @@
 //! Particle shifting of ISPH (Lind, Xu, Stansby & Rogers 2012): `dr = -A h U dt grad C`,
 //! with the anti-clustering weight and the free-surface rule of `sph_core::terms::shifting`;
 //! never towards a wall (the free-surface tangent at a wall corner points into it), and at
-//! most a fifth of a spacing per step.
+//! most a fifth of a spacing per step. With `shift_correct`, the velocity moves with the
+//! particle by a Taylor step, `u += (grad u) dr`, as Lind et al. (2012) correct their
+//! hydrodynamic variables; without, a shifted particle carries its velocity across the
+//! streamlines.
 
 use crate::method::Isph;
+use sph_core::boundary::WallSlip;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
 use sph_core::terms::free_surface::NEAR_FRACTION;
+use sph_core::terms::gradient::{vector_gradient, Mat, Sets};
 use sph_core::terms::shifting::{anti_clustering_weight, cap_length, free_surface_rule};
 use sph_core::{KernelShape, Vector};
 
@@ -69,5 +74,28 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             }
             *out = cap_length(s, max_shift);
         });
+    }
+
+    /// The Taylor correction of the velocity for the shift: `u_i += (grad u)_i dr_i`, with the
+    /// renormalised velocity gradient over the fluid, and over the walls with their own
+    /// velocities where they hold the fluid by no-slip (a free-slip wall says nothing of the
+    /// tangential velocity next to it).
+    pub(crate) fn shift_velocity_correction(&mut self, frame: &mut Frame<K, D>) {
+        let n = frame.fluid.len();
+        self.grad_v.resize(n, Mat::zeros());
+        let no_slip = frame.has_walls && frame.nu > 0.0 && frame.slip == WallSlip::NoSlip;
+        let sets = Sets {
+            kernel: &frame.kernel,
+            fluid_x: &frame.fluid.x,
+            fluid_vol: &frame.fluid.vol,
+            fluid_list: &frame.fluid_list,
+            wall_x: if no_slip { &frame.walls.x } else { &[] },
+            wall_vol: &frame.walls.vol,
+            wall_list: &frame.wall_list,
+        };
+        vector_gradient(&sets, &frame.fluid.v, &frame.walls.v, &mut self.grad_v);
+        for ((v, g), dr) in frame.fluid.v.iter_mut().zip(&self.grad_v).zip(&self.shift) {
+            *v += g * dr;
+        }
     }
 }

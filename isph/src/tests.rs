@@ -333,3 +333,31 @@ fn a_tank_at_rest_stays_at_rest_over_a_long_run() {
     );
     assert!(worst < 1e-4 * (g * h).sqrt(), "largest speed {worst}");
 }
+
+#[test]
+fn the_shift_correction_moves_the_velocity_with_the_particle() {
+    // Taylor-Green on a lattice: a particle shifted by dr should carry u(x + dr), not u(x).
+    // The Taylor step with the renormalised gradient leaves an error of order dr^2 and the
+    // gradient's (small on a lattice); without it the error is (grad u) dr.
+    let scene = taylor_green(32, 100.0);
+    let mut s = isph(&scene, &["shift_correct=on"]);
+    s.ensure_index();
+    let dx = 1.0 / 32.0;
+    let dr = Vector::<2>::new(0.1, 0.07) * dx;
+    let n = s.frame.fluid.len();
+    s.method.shift = vec![dr; n];
+    let before: Vec<Vector<2>> = s.frame.fluid.v.clone();
+    s.method.shift_velocity_correction(&mut s.frame);
+    let (mut plain, mut corrected) = (0.0f64, 0.0f64);
+    let f = &s.frame.fluid;
+    for ((x, v0), v1) in f.x.iter().zip(&before).zip(&f.v) {
+        let exact = taylor_green_velocity(&(x + dr));
+        plain = plain.max((v0 - exact).norm());
+        corrected = corrected.max((v1 - exact).norm());
+    }
+    println!("largest error of the shifted velocity: plain {plain:.3e}, corrected {corrected:.3e}");
+    assert!(
+        corrected < 0.05 * plain,
+        "plain {plain}, corrected {corrected}"
+    );
+}
