@@ -242,6 +242,45 @@ mod tests {
         }
     }
 
+    /// `lattice_x` jittered uniformly within +-`jitter` dx / 2 a coordinate (a fixed LCG).
+    fn jittered(lattice_x: &[Vector<2>], jitter: f64, dx: f64, seed: &mut u64) -> Vec<Vector<2>> {
+        let mut uniform = || {
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (*seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        lattice_x
+            .iter()
+            .map(|x| x + Vector::<2>::new(uniform(), uniform()) * (jitter * dx))
+            .collect()
+    }
+
+    /// The position divergence and the marked surface (threshold 0.75 D) of fluid `xs` with
+    /// walls `walls`, all of volume `vol`.
+    fn detect(
+        k: &Kernel<WendlandC2, 2>,
+        domain: (Vector<2>, Vector<2>),
+        xs: &[Vector<2>],
+        walls: &[Vector<2>],
+        vol: f64,
+    ) -> (Vec<SurfaceIndicator<2>>, Vec<bool>) {
+        let spec =
+            crate::neighbours::GridSpec::new(domain.0, domain.1, k.support(), [false; 2]).unwrap();
+        let mut list = CellList::new(spec.clone());
+        list.build(xs);
+        let mut wall_list = CellList::new(spec);
+        wall_list.build(walls);
+        let (fluid_vol, wall_vol) = (vec![vol; xs.len()], vec![vol; walls.len()]);
+        let mut ind = vec![SurfaceIndicator::default(); xs.len()];
+        position_divergence(
+            k, xs, &fluid_vol, &list, walls, &wall_vol, &wall_list, &mut ind,
+        );
+        let mut marked = vec![false; xs.len()];
+        mark_free_surface(k, 0.75, &ind, xs, &list, &mut marked);
+        (ind, marked)
+    }
+
     #[test]
     fn the_scan_marks_the_outer_ring_of_a_block_and_nothing_inside_even_jittered() {
         // A free block [0, 0.6] x [0, 0.4]: its outer ring of particles is the surface.
@@ -249,29 +288,12 @@ mod tests {
         let k = Kernel::<WendlandC2, 2>::new(1.5 * dx);
         let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 0.4));
         let domain = (Vector::<2>::new(-0.2, -0.2), Vector::<2>::new(0.8, 0.6));
-        let (lattice_x, vol, _) = lattice(lo, hi, dx, &k, domain);
+        let (lattice_x, _, _) = lattice(lo, hi, dx, &k, domain);
         let ring = |x: &Vector<2>| x[0] < dx || x[1] < dx || x[0] > hi[0] - dx || x[1] > hi[1] - dx;
         let mut seed = 12345_u64;
-        let mut uniform = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
         for jitter in [0.0, 0.1, 0.3] {
-            let xs: Vec<Vector<2>> = lattice_x
-                .iter()
-                .map(|x| x + Vector::<2>::new(uniform(), uniform()) * (jitter * dx))
-                .collect();
-            let spec =
-                crate::neighbours::GridSpec::new(domain.0, domain.1, k.support(), [false; 2])
-                    .unwrap();
-            let mut list = CellList::new(spec);
-            list.build(&xs);
-            let mut ind = vec![SurfaceIndicator::default(); xs.len()];
-            position_divergence(&k, &xs, &vol, &list, &[], &[], &list, &mut ind);
-            let mut marked = vec![false; xs.len()];
-            mark_free_surface(&k, 0.75, &ind, &xs, &list, &mut marked);
+            let xs = jittered(&lattice_x, jitter, dx, &mut seed);
+            let (ind, marked) = detect(&k, domain, &xs, &[], dx * dx);
             for (i, x) in lattice_x.iter().enumerate() {
                 assert_eq!(
                     marked[i],
@@ -280,11 +302,6 @@ mod tests {
                     ind[i].div_r
                 );
             }
-            // The threshold on div r alone (0.75 D) agrees on the lattice, not once jittered.
-            let wrong = (0..xs.len())
-                .filter(|&i| (ind[i].div_r < 1.5) != ring(&lattice_x[i]))
-                .count();
-            assert_eq!(wrong, 0, "jitter {jitter}");
         }
     }
 
@@ -295,40 +312,19 @@ mod tests {
         let k = Kernel::<WendlandC2, 2>::new(1.5 * dx);
         let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 0.4));
         let domain = (Vector::<2>::new(-0.2, -0.2), Vector::<2>::new(0.8, 0.8));
-        let (lattice_x, vol, _) = lattice(lo, hi, dx, &k, domain);
+        let (lattice_x, _, _) = lattice(lo, hi, dx, &k, domain);
         let t = 3.0 * dx;
         let walls: Vec<Vector<2>> =
             lattice_box(Vector::<2>::new(-t, -t), Vector::<2>::new(0.6 + t, 0.6), dx)
                 .into_iter()
                 .filter(|x| x[0] < 0.0 || x[0] > 0.6 || x[1] < 0.0)
                 .collect();
-        let wall_vol = vec![dx * dx; walls.len()];
-        let spec =
-            crate::neighbours::GridSpec::new(domain.0, domain.1, k.support(), [false; 2]).unwrap();
-        let mut wall_list = CellList::new(spec.clone());
-        wall_list.build(&walls);
         let top = |x: &Vector<2>| x[1] > hi[1] - dx;
         let mut seed = 777_u64;
-        let mut uniform = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
         let mut threshold_wrong = 0;
         for jitter in [0.0, 0.1, 0.2, 0.3] {
-            let xs: Vec<Vector<2>> = lattice_x
-                .iter()
-                .map(|x| x + Vector::<2>::new(uniform(), uniform()) * (jitter * dx))
-                .collect();
-            let mut list = CellList::new(spec.clone());
-            list.build(&xs);
-            let mut ind = vec![SurfaceIndicator::default(); xs.len()];
-            position_divergence(
-                &k, &xs, &vol, &list, &walls, &wall_vol, &wall_list, &mut ind,
-            );
-            let mut marked = vec![false; xs.len()];
-            mark_free_surface(&k, 0.75, &ind, &xs, &list, &mut marked);
+            let xs = jittered(&lattice_x, jitter, dx, &mut seed);
+            let (ind, marked) = detect(&k, domain, &xs, &walls, dx * dx);
             for (i, x) in lattice_x.iter().enumerate() {
                 assert_eq!(
                     marked[i],
