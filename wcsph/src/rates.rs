@@ -367,6 +367,22 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let k = &frame.kernel;
         let h = k.h;
         let u_ref = frame.u_ref;
+        // The shifting speed: with a free surface the present largest speed, so that a fluid
+        // at rest is not shifted (as isph and sph-ale do: shifting at rest moves the surface
+        // particles against a density field that does not follow, and a tank at rest at
+        // N = 16 blew up at t = 5.4 s); otherwise the reference speed, so that the particles
+        // stay regular while a flow decays.
+        let shift_speed = if self.opts.shifting && frame.free_surface {
+            frame
+                .fluid
+                .v
+                .iter()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max)
+                .min(u_ref)
+        } else {
+            u_ref
+        };
         let pass = RatesPass {
             kernel: k,
             fluid: &frame.fluid,
@@ -397,7 +413,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, never faster than the
             // reference speed.
             inv_w_dx: 1.0 / k.w(h / self.opts.hdx),
-            shift_scale: self.opts.shift_coeff * h * u_ref,
+            shift_scale: self.opts.shift_coeff * h * shift_speed,
             max_shift_speed: u_ref.max(1e-12),
         };
         let fl = &frame.fluid_list;

@@ -294,3 +294,35 @@ fn transport_velocity_formulation_runs_and_decays() {
     let mut om = OptionMap::parse(&["tvf=on".into(), "shifting=on".into()]).unwrap();
     assert!(crate::new_solver(&scene, &mut om).is_err());
 }
+
+#[test]
+fn shifting_leaves_a_tank_at_rest_at_rest() {
+    // With a free surface the shifting speed is the present largest speed, so a fluid at
+    // rest is not shifted. With the reference speed sqrt(gH) instead, the surface particles
+    // were shifted against a density field that did not follow: the bench-suite tank at
+    // N = 8, 10, 12 reached 0.069, 0.41, 2.7 sqrt(gH) by t_end (now 0.0010 to 0.0016), and
+    // at N = 16 it blew up at t = 5.4 s. Here: the largest speed over 6 s with shifting stays
+    // within 1.5 times that without (the start-up transient both share).
+    let (g, h) = (9.81, 0.9);
+    let scene = sph_core::samples::hydrostatic_tank(8, h, 2.0);
+    let largest = |opts: &[&str]| {
+        let mut s = solver(&scene, opts);
+        s.set_end_time(6.0);
+        let mut worst = 0.0f64;
+        while s.time() < 6.0 - 1e-9 {
+            s.step().unwrap();
+            let v = s
+                .fields()
+                .fluid
+                .v
+                .iter()
+                .map(|v| v.norm())
+                .fold(0.0, f64::max);
+            worst = worst.max(v);
+        }
+        worst / (g * h).sqrt()
+    };
+    let (plain, shifted) = (largest(&[]), largest(&["shifting=on"]));
+    println!("largest speed over 6 s / sqrt(gH): {plain:.3e} plain, {shifted:.3e} shifted");
+    assert!(shifted < 1.5 * plain, "plain {plain}, shifted {shifted}");
+}
