@@ -2,7 +2,7 @@
 //! RMS differences, linear interpolation of sampled curves, and the particle-scale noise of a
 //! field about its local linear fit.
 
-use sph_core::{CellList, Vector};
+use sph_core::{CellList, Kernel, KernelShape, Vector};
 
 /// Accumulates the sums behind the relative norms of a field `f` against its exact value `f_e`:
 /// `L1 = sum w|f - f_e| / sum w|f_e|`, `L2 = sqrt(sum w |f - f_e|^2 / sum w |f_e|^2)`,
@@ -189,20 +189,20 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
 }
 
 /// The particle-scale noise of a field: the RMS over the particles of `f_i - a_i`, where
-/// `a_i + b_i . (x - x_i)` is the least-squares plane through the neighbours within `radius`
-/// weighted by the Wendland C2 kernel of that support (the particle itself included). Exact
-/// for a linear field, at a free surface too, so a smooth field gives nearly zero and only
-/// the part of `f` that varies from particle to particle counts. Particles with fewer than
-/// four neighbours besides themselves (loose drops) are left out, and so are those whose fit is singular (all
-/// neighbours on a line). `grid` is rebuilt on `x`; its radius must be at least `radius`.
-/// `None` when no particle has a fit.
-pub fn noise_about_linear_fit(
+/// `a_i + b_i . (x - x_i)` is the least-squares plane through the neighbours within the
+/// kernel's support, weighted by the kernel (the particle itself included). Exact for a
+/// linear field, at a free surface too, so a smooth field gives nearly zero and only the part
+/// of `f` that varies from particle to particle counts. Particles with fewer than four
+/// neighbours besides themselves (loose drops) are left out, and so are those whose fit is
+/// singular (all neighbours on a line). `grid` must be built on `x`, with a radius of at least
+/// the support. `None` when no particle has a fit.
+pub fn noise_about_linear_fit<K: KernelShape>(
+    kernel: &Kernel<K, 2>,
     x: &[Vector<2>],
     f: &[f64],
-    grid: &mut CellList<2>,
-    radius: f64,
+    grid: &CellList<2>,
 ) -> Option<f64> {
-    grid.build(x);
+    let radius = kernel.support();
     let (mut sum, mut count) = (0.0, 0usize);
     for (i, xi) in x.iter().enumerate() {
         // Normal equations of the weighted fit in (1, dx, dy).
@@ -210,8 +210,7 @@ pub fn noise_about_linear_fit(
         let mut rhs = nalgebra::Vector3::<f64>::zeros();
         let mut n = 0usize;
         grid.for_each_neighbour(xi, x, radius, |j, _, r| {
-            let q = 1.0 - r / radius;
-            let w = q.powi(4) * (4.0 * r / radius + 1.0);
+            let w = kernel.w(r);
             let d = x[j] - xi;
             let basis = nalgebra::Vector3::new(1.0, d[0], d[1]);
             m += basis * basis.transpose() * w;
@@ -314,6 +313,7 @@ mod tests {
     }
 
     fn checkerboard_on_a_plane(dx: f64) {
+        use sph_core::kernel::WendlandC2;
         use sph_core::GridSpec;
         let mut x = Vec::new();
         let mut parity = Vec::new();
@@ -349,7 +349,9 @@ mod tests {
             .iter()
             .map(|p| 3.0 + (-2.0 * p[0] + 7.0 * p[1]) / dx)
             .collect();
-        let n = noise_about_linear_fit(&x, &plane, &mut grid, 2.0 * dx).unwrap();
+        grid.build(&x);
+        let kernel = Kernel::<WendlandC2, 2>::new(dx);
+        let n = noise_about_linear_fit(&kernel, &x, &plane, &grid).unwrap();
         assert!(n < 1e-12, "{n}");
         // A checkerboard of amplitude 0.01 on top: the fit averages it out, so the noise is of
         // the amplitude's order.
@@ -358,7 +360,7 @@ mod tests {
             .zip(&parity)
             .map(|(f, s)| f + 0.01 * s)
             .collect();
-        let n = noise_about_linear_fit(&x, &noisy, &mut grid, 2.0 * dx).unwrap();
+        let n = noise_about_linear_fit(&kernel, &x, &noisy, &grid).unwrap();
         assert!(n > 0.005 && n < 0.015, "{n}");
     }
 }

@@ -146,7 +146,7 @@ fn mass_is_conserved_to_round_off_in_a_walled_tank() {
     for _ in 0..300 {
         s.step().unwrap();
     }
-    let moved = s.frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let moved = s.frame.fluid.max_speed();
     assert!(moved > 0.1, "the column collapses: {moved}");
     assert!((mass(&s) - m0).abs() < 1e-12 * m0, "{m0} -> {}", mass(&s));
 }
@@ -190,8 +190,7 @@ fn tank_at_rest_stays_at_rest() {
     let mut worst = 0.0f64;
     while s.frame.clock.time < 0.1 {
         s.step().unwrap();
-        let f = &s.frame.fluid;
-        worst = worst.max(f.v.iter().map(|v| v.norm()).fold(0.0, f64::max));
+        worst = worst.max(s.frame.fluid.max_speed());
     }
     // Measured 6.9e-4 m/s (3.1e-4 sqrt(gH)): the start-up compression of the column.
     assert!(worst < 1e-3 * u, "max speed {worst:e} (sqrt(gH) = {u})");

@@ -168,7 +168,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
     /// The time step: advective CFL on the larger of the reference and current speeds,
     /// the viscous and body-force limits; shortened to land on the end time.
     fn next_dt(&self, frame: &Frame<K, D>) -> Result<f64, SolverError> {
-        let vmax = frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+        let vmax = frame.fluid.max_speed();
         let a = frame.accel.map_or(0.0, |g| g.norm());
         let (dt, limit) = self
             .limits

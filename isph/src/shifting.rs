@@ -12,7 +12,9 @@ use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
 use sph_core::terms::free_surface::NEAR_FRACTION;
 use sph_core::terms::gradient::{vector_gradient, Mat, Sets};
-use sph_core::terms::shifting::{anti_clustering_weight, cap_length, free_surface_rule};
+use sph_core::terms::shifting::{
+    anti_clustering_weight, cap_length, free_surface_rule, shift_speed,
+};
 use sph_core::{KernelShape, Vector};
 
 impl<K: KernelShape, const D: usize> Isph<K, D> {
@@ -24,15 +26,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let (f, w) = (&frame.fluid, &frame.walls);
         let (fl, wl) = (&frame.fluid_list, &frame.wall_list);
         let has_walls = frame.has_walls;
-        let vmax = f.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
-        // With a free surface the current largest speed, so that a fluid at rest is not
-        // shifted (it would move its surface); otherwise the reference speed as well, so that
-        // the particles stay regular while a flow decays.
-        let speed = if frame.free_surface {
-            vmax
-        } else {
-            vmax.max(frame.u_ref)
-        };
+        let speed = shift_speed(frame.free_surface, f.max_speed(), frame.u_ref);
         let coef = self.opts.shift_coeff * k.h * speed * dt;
         let w_dx = k.w(frame.dx);
         let max_shift = 0.2 * frame.dx;

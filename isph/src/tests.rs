@@ -74,7 +74,7 @@ fn taylor_green_decays_at_the_viscous_rate() {
         iterations += s.step().unwrap().iterations;
     }
     assert!(iterations > 0);
-    let vmax = s.frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let vmax = s.frame.fluid.max_speed();
     let exact = (-8.0 * PI * PI / re * 0.2).exp();
     println!("max speed {vmax:.5} vs {exact:.5} in {} steps", s.steps());
     assert!(((vmax - exact) / exact).abs() < 0.03, "{vmax} vs {exact}");
@@ -91,7 +91,7 @@ fn hydrostatic_tank_stays_at_rest() {
     for _ in 0..40 {
         s.step().unwrap();
     }
-    let vmax = s.frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+    let vmax = s.frame.fluid.max_speed();
     let (rho, g, h) = (1000.0, 9.81, 0.5);
     let perr = s
         .frame
@@ -325,7 +325,7 @@ fn a_tank_at_rest_stays_at_rest_over_a_long_run() {
     let mut worst = 0.0f64;
     while s.time() < 15.0 - 1e-9 {
         s.step().unwrap();
-        worst = worst.max(s.frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max));
+        worst = worst.max(s.frame.fluid.max_speed());
     }
     println!(
         "largest speed over 15 s: {worst:.3e} m/s in {} steps",

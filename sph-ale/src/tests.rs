@@ -231,13 +231,7 @@ fn a_tank_at_rest_stays_at_rest() {
     while s.time() < t_end {
         s.step().unwrap();
     }
-    let vmax = s
-        .fields()
-        .fluid
-        .v
-        .iter()
-        .map(|v| v.norm())
-        .fold(0.0, f64::max);
+    let vmax = s.fields().fluid.max_speed();
     assert!(vmax < 1e-3 * u, "max speed {vmax} ({} u)", vmax / u);
 }
 

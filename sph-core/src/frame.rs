@@ -582,7 +582,7 @@ mod tests {
         const AFTER_STEP: AfterStep = AfterStep::Sort;
 
         fn advance(&mut self, frame: &mut Frame<K, D>) -> Result<Advance, SolverError> {
-            let vmax = frame.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max);
+            let vmax = frame.fluid.max_speed();
             let limits = StepLimits {
                 cfl: self.cfl,
                 ..StepLimits::default()

@@ -192,7 +192,7 @@ impl<const D: usize> Scene<D> {
 
     /// Largest initial fluid speed.
     pub fn max_initial_speed(&self) -> f64 {
-        self.fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max)
+        self.fluid.max_speed()
     }
 }
 

@@ -19,7 +19,7 @@ use sph_core::neighbours::par_gather;
 use sph_core::terms::free_surface::{LAMBDA_NEAR, LAMBDA_SURFACE};
 use sph_core::terms::gradient::{vector_term, Mat};
 use sph_core::terms::shifting::{
-    anti_clustering_weight, cap_length, free_surface_rule, LAMBDA_SPRAY,
+    anti_clustering_weight, cap_length, free_surface_rule, shift_speed, LAMBDA_SPRAY,
 };
 use sph_core::terms::viscosity::{
     eta2, laplacian_factor, laplacian_factor_inv, morris_coefficient,
@@ -367,19 +367,10 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let k = &frame.kernel;
         let h = k.h;
         let u_ref = frame.u_ref;
-        // The shifting speed: with a free surface the present largest speed, so that a fluid
-        // at rest is not shifted (as isph and sph-ale do: shifting at rest moves the surface
-        // particles against a density field that does not follow, and a tank at rest at
-        // N = 16 blew up at t = 5.4 s); otherwise the reference speed, so that the particles
-        // stay regular while a flow decays.
-        let shift_speed = if self.opts.shifting && frame.free_surface {
-            frame
-                .fluid
-                .v
-                .iter()
-                .map(|v| v.norm())
-                .fold(0.0, f64::max)
-                .min(u_ref)
+        // The shifting speed (`sph_core::terms::shifting::shift_speed`): a fluid at rest
+        // under a free surface is not shifted.
+        let u_shift = if self.opts.shifting {
+            shift_speed(frame.free_surface, frame.fluid.max_speed(), u_ref)
         } else {
             u_ref
         };
@@ -413,7 +404,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             // Shifting (Sun et al. 2017): u_s = -coeff h U grad C~, never faster than the
             // reference speed.
             inv_w_dx: 1.0 / k.w(h / self.opts.hdx),
-            shift_scale: self.opts.shift_coeff * h * shift_speed,
+            shift_scale: self.opts.shift_coeff * h * u_shift,
             max_shift_speed: u_ref.max(1e-12),
         };
         let fl = &frame.fluid_list;

@@ -242,13 +242,7 @@ fn three_dimensional_column_stays_at_rest() {
     for _ in 0..150 {
         s.step().unwrap();
     }
-    let vmax = s
-        .fields()
-        .fluid
-        .v
-        .iter()
-        .map(|v| v.norm())
-        .fold(0.0, f64::max);
+    let vmax = s.fields().fluid.max_speed();
     let u_ref = (9.81f64 * 0.5).sqrt();
     println!(
         "3D column after {} steps (t = {:.4}): max |v| / sqrt(gH) = {:.2e}",
@@ -311,14 +305,7 @@ fn shifting_leaves_a_tank_at_rest_at_rest() {
         let mut worst = 0.0f64;
         while s.time() < 6.0 - 1e-9 {
             s.step().unwrap();
-            let v = s
-                .fields()
-                .fluid
-                .v
-                .iter()
-                .map(|v| v.norm())
-                .fold(0.0, f64::max);
-            worst = worst.max(v);
+            worst = worst.max(s.fields().fluid.max_speed());
         }
         worst / (g * h).sqrt()
     };

@@ -29,8 +29,9 @@ use crate::reference::{Table, KOSHIZUKA_OKA_MPS, MARTIN_MOYCE};
 use anyhow::Result;
 use sph_core::boundary::WallSlip;
 use sph_core::geometry::lattice_box;
+use sph_core::kernel::WendlandC2;
 use sph_core::scene::fluid_from_positions;
-use sph_core::{CellList, GridSpec, Physics, Scene, Solver, Vector};
+use sph_core::{CellList, GridSpec, Kernel, Physics, Scene, Solver, Vector};
 use std::collections::BTreeMap;
 
 /// Density of water.
@@ -342,6 +343,7 @@ impl Case<2> for DamBreak {
             column,
             height,
             grid: CellList::new(spec),
+            noise_kernel: Kernel::new(0.5 * NOISE_RADIUS * dx),
             front: Vec::new(),
             wall: Vec::new(),
             noise: Vec::new(),
@@ -361,18 +363,21 @@ struct SurgeObserver {
     /// The column's initial height (`rho0 g column` scales the pressure).
     column: f64,
     height: f64,
+    /// Built on the fluid at each record (by [`front_position`]), used by the noise too.
     grid: CellList<2>,
+    /// The weight of the pressure noise's fit: Wendland C2 of support [`NOISE_RADIUS`] dx.
+    noise_kernel: Kernel<WendlandC2, 2>,
     front: Vec<Vec<f64>>,
     wall: Vec<Vec<f64>>,
     noise: Vec<Vec<f64>>,
 }
 
 impl SurgeObserver {
-    /// The pressure noise of the present state over `rho0 g column` ([`NOISE_RADIUS`]).
-    fn pressure_noise(&mut self, solver: &dyn Solver<2>) -> Option<f64> {
+    /// The pressure noise of the present state over `rho0 g column` ([`NOISE_RADIUS`]);
+    /// `self.grid` must be built on the present positions.
+    fn pressure_noise(&self, solver: &dyn Solver<2>) -> Option<f64> {
         let fluid = &solver.fields().fluid;
-        let radius = NOISE_RADIUS * self.dx;
-        noise_about_linear_fit(&fluid.x, &fluid.p, &mut self.grid, radius)
+        noise_about_linear_fit(&self.noise_kernel, &fluid.x, &fluid.p, &self.grid)
             .map(|n| n / (RHO0 * G * self.column))
     }
 }
@@ -431,6 +436,7 @@ impl Observer<2> for SurgeObserver {
             }
         }
         if let Some(solver) = solver {
+            self.grid.build(&solver.fields().fluid.x);
             if let Some(noise) = self.pressure_noise(solver) {
                 metrics.insert("pressure_noise_end".to_string(), noise);
             }

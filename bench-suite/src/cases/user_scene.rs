@@ -842,7 +842,7 @@ impl Case<2> for UserScene {
                     .fold(0.0, f64::max);
                 (2.0 * g.norm() * tallest).sqrt()
             }
-            (None, None) => fluid.v.iter().map(|v| v.norm()).fold(0.0, f64::max),
+            (None, None) => fluid.max_speed(),
         };
         let lid_speed = self.lid.map_or(0.0, |(_, _, v)| v.norm());
         let u_ref = u_ref.max(lid_speed);

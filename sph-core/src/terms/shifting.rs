@@ -74,6 +74,19 @@ pub fn cap_length<const D: usize>(shift: crate::Vector<D>, max: f64) -> crate::V
     s
 }
 
+/// The speed `U` of the shifting displacement `-A h U dt grad C`: with a free surface the
+/// present largest speed `max_speed`, so that a fluid at rest is not shifted (it would move
+/// its surface particles against a pressure or density field that does not follow: a wcsph
+/// tank at rest shifted at `u_ref` blew up); otherwise at least the reference speed `u_ref`,
+/// so that the particles stay regular while a flow decays.
+pub fn shift_speed(free_surface: bool, max_speed: f64, u_ref: f64) -> f64 {
+    if free_surface {
+        max_speed
+    } else {
+        max_speed.max(u_ref)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
