@@ -147,22 +147,23 @@ impl<K: KernelShape, const D: usize> FluxPass<'_, K, D> {
         let me = &self.nodes[i];
         let xi = self.x[i];
         let acc = (0.0, Vector::<D>::zeros(), 0.0);
-        let (dm, dq, dw) =
-            self.fluid_list
-                .fold_neighbours(&xi, self.x, support, acc, |(dm, dq, dw), j, d, r| {
-                    if j <= i {
-                        return (dm, dq, dw);
-                    }
-                    // delta = x_j - x_i, from the lower index to the higher.
-                    let p = self.pair(me, &self.nodes[j], -d, r, eta2);
-                    later.push(Deferred {
-                        hi: j as u32,
-                        mass: -p.mass,
-                        momentum: -p.momentum,
-                        volume: p.volume,
-                    });
-                    (dm + p.mass, dq + p.momentum, dw + p.volume)
+        let (dm, dq, dw) = self.fluid_list.fold_neighbours_above(
+            i,
+            self.x,
+            support,
+            acc,
+            |(dm, dq, dw), j, d, r| {
+                // delta = x_j - x_i, from the lower index to the higher.
+                let p = self.pair(me, &self.nodes[j], -d, r, eta2);
+                later.push(Deferred {
+                    hi: j as u32,
+                    mass: -p.mass,
+                    momentum: -p.momentum,
+                    volume: p.volume,
                 });
+                (dm + p.mass, dq + p.momentum, dw + p.volume)
+            },
+        );
         let (dq, dw) = if !self.has_walls {
             (dq, dw)
         } else {

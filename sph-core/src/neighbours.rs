@@ -400,6 +400,45 @@ impl<const D: usize> CellList<D> {
         })
     }
 
+    /// Folds `f` as [`fold_neighbours`](Self::fold_neighbours) over the neighbours `j > i` of
+    /// indexed point `i` only (each pair of the set once). On a sorted set the runs are cut
+    /// below `i + 1`, so the points of lower index are not even distance-tested; the order of
+    /// the calls is that of `fold_neighbours` with the others left out.
+    #[inline(always)]
+    pub fn fold_neighbours_above<T, F: FnMut(T, usize, Vector<D>, f64) -> T>(
+        &self,
+        i: usize,
+        xs: &[Vector<D>],
+        radius: f64,
+        init: T,
+        mut f: F,
+    ) -> T {
+        debug_assert!(radius <= self.spec.max_radius() * (1.0 + 1e-12));
+        let r2 = radius * radius;
+        let xi = &xs[i];
+        if !self.direct {
+            return self.fold_neighbours(xi, xs, radius, init, |acc, j, d, r| {
+                if j > i {
+                    f(acc, j, d, r)
+                } else {
+                    acc
+                }
+            });
+        }
+        self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
+            let first = lo.max(i + 1);
+            for (k, xj) in xs[first.min(hi)..hi].iter().enumerate() {
+                let j = first + k;
+                let d = xq - xj;
+                let d2 = d.norm_squared();
+                if d2 < r2 {
+                    acc = f(acc, j, d, d2.sqrt());
+                }
+            }
+            acc
+        })
+    }
+
     /// Folds `run(acc, lo, hi, xq)` over each contiguous run of sorted points in the cells
     /// within reach of `xi`, with `xq` = `xi` shifted by the periodic image offset of that run.
     #[inline(always)]

@@ -246,7 +246,7 @@ pub fn exact_state(eos: &EquationOfState, left: Side, right: Side, xi: f64) -> I
 }
 
 /// The linearised (acoustic) interface state of Marongiu et al. (2010).
-#[inline]
+#[inline(always)]
 pub fn acoustic_state(eos: &EquationOfState, left: Side, right: Side) -> InterfaceState {
     let (pl, pr) = (eos.pressure(left.rho), eos.pressure(right.rho));
     let rho = 0.5 * (left.rho + right.rho);
@@ -289,7 +289,7 @@ pub const LOW_DISSIPATION_ETA: f64 = 3.0;
 /// The interface state of the low-dissipation solver of Zhang, Hu & Adams (2017): the
 /// acoustic solution with density-weighted averages, and the pressure dissipation
 /// `beta (u_L - u_R)` kept only under compression, `beta = min(eta max(u_L - u_R, 0), c)`.
-#[inline]
+#[inline(always)]
 pub fn low_dissipation_state(eos: &EquationOfState, left: Side, right: Side) -> InterfaceState {
     let (pl, pr) = (eos.pressure(left.rho), eos.pressure(right.rho));
     let c = 0.5 * (eos.sound_speed(left.rho) + eos.sound_speed(right.rho));
@@ -302,7 +302,7 @@ pub fn low_dissipation_state(eos: &EquationOfState, left: Side, right: Side) -> 
 }
 
 /// The fluxes of an interface state through an interface moving at `w`.
-#[inline]
+#[inline(always)]
 pub fn state_flux(s: &InterfaceState, w: f64) -> Flux {
     let rel = s.u - w;
     Flux {
@@ -380,7 +380,7 @@ pub fn star_pressure(choice: RiemannChoice, eos: &EquationOfState, left: Side, r
 }
 
 /// The flux of the chosen solver through an interface moving at `w`.
-#[inline]
+#[inline(always)]
 pub fn flux(choice: RiemannChoice, eos: &EquationOfState, left: Side, right: Side, w: f64) -> Flux {
     match choice {
         RiemannChoice::Exact => state_flux(&exact_state(eos, left, right, w), w),
