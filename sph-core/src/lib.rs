@@ -36,6 +36,7 @@ pub mod kernel;
 pub mod neighbours;
 pub mod operators;
 pub mod options;
+pub mod pairs;
 pub mod particles;
 pub mod reconstruction;
 pub mod riemann;

@@ -1,0 +1,201 @@
+//! Symmetric pair sweeps: every fluid pair evaluated once, for both of its particles, in
+//! parallel, race-free and deterministic.
+//!
+//! A pair term that both particles need (a Riemann flux, the moment matrix of a gradient) is
+//! evaluated by the particle of lower index, which keeps its own share and hands the other
+//! its share. The particles are cut into blocks of consecutive indices (of the cell-sorted
+//! set, so a block is a band of cell rows); each block is one task. A share for a particle of
+//! the same block is added to it in place; one for a later block (a pair across the cut, a
+//! few per cent of the pairs) is kept in the block's list and added after the parallel
+//! sweep, block by block in order. The block size is a function of the particle count only,
+//! so the sums do not depend on the number of threads.
+
+use crate::neighbours::CellList;
+use crate::particles::Vector;
+use rayon::prelude::*;
+
+/// The shares for later blocks, one list per block, kept between sweeps so that the time
+/// loop does not allocate.
+#[derive(Clone, Debug)]
+pub struct PairShares<T> {
+    lists: Vec<Vec<(u32, T)>>,
+}
+
+impl<T> Default for PairShares<T> {
+    fn default() -> Self {
+        Self { lists: Vec::new() }
+    }
+}
+
+/// Particles per block of a sweep over `n` particles: about sixteen blocks (two to eight
+/// cell rows at the resolutions of the cases), at least 512 particles each.
+pub fn block_len(n: usize) -> usize {
+    n.div_ceil(16).max(512)
+}
+
+impl<const D: usize> CellList<D> {
+    /// Folds every pair `i < j` within `radius` of the indexed set `xs` once: `pair(acc_i, i,
+    /// j, d, r)` with `d = x_i - x_j` (minimum image) returns particle `i`'s updated
+    /// accumulator and `j`'s share, which `add` puts into `out[j]`. `out` holds each
+    /// particle's starting value (its own terms, or zero) and ends with the full sums; the
+    /// order of the additions into each particle is fixed by the indices alone.
+    pub fn par_pair_sweep<A, T, P, S>(
+        &self,
+        xs: &[Vector<D>],
+        radius: f64,
+        out: &mut [A],
+        shares: &mut PairShares<T>,
+        pair: P,
+        add: S,
+    ) where
+        A: Copy + Send,
+        T: Send,
+        P: Fn(A, usize, usize, Vector<D>, f64) -> (A, T) + Sync,
+        S: Fn(&mut A, T) + Sync,
+    {
+        let n = out.len();
+        let block = block_len(n);
+        let blocks = n.div_ceil(block);
+        shares.lists.resize_with(blocks, Vec::new);
+        out.par_chunks_mut(block)
+            .zip(shares.lists.par_iter_mut())
+            .enumerate()
+            .for_each(|(b, (slice, later))| {
+                later.clear();
+                let start = b * block;
+                let end = start + slice.len();
+                for k in 0..slice.len() {
+                    let i = start + k;
+                    let acc = slice[k];
+                    let acc = self.fold_neighbours_above(i, xs, radius, acc, |acc, j, d, r| {
+                        let (acc, share) = pair(acc, i, j, d, r);
+                        if j < end {
+                            add(&mut slice[j - start], share);
+                        } else {
+                            later.push((j as u32, share));
+                        }
+                        acc
+                    });
+                    slice[k] = acc;
+                }
+            });
+        for list in &mut shares.lists {
+            for (j, share) in list.drain(..) {
+                add(&mut out[j as usize], share);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::neighbours::GridSpec;
+
+    /// A jittered periodic cloud, sorted by cell, and its list.
+    fn sorted_cloud(n_side: usize) -> (Vec<Vector<2>>, CellList<2>, f64) {
+        let dx = 1.0 / n_side as f64;
+        let radius = 2.6 * dx;
+        let mut x = Vec::new();
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for a in 0..n_side {
+            for b in 0..n_side {
+                x.push(Vector::<2>::new(
+                    (a as f64 + 0.5 + 0.3 * rnd()) * dx,
+                    (b as f64 + 0.5 + 0.3 * rnd()) * dx,
+                ));
+            }
+        }
+        let spec = GridSpec::new(
+            Vector::<2>::zeros(),
+            Vector::<2>::new(1.0, 1.0),
+            radius,
+            [true, true],
+        )
+        .unwrap();
+        let mut list = CellList::new(spec);
+        list.build(&x);
+        let sorted: Vec<_> = list.order().iter().map(|&k| x[k as usize]).collect();
+        list.mark_sorted();
+        (sorted, list, radius)
+    }
+
+    /// An antisymmetric pair term (a flux) and a symmetric one (a count).
+    fn term(i: usize, j: usize, d: Vector<2>, r: f64) -> (f64, f64) {
+        ((i as f64 + 1.0) * d[0] + (j as f64) * d[1] * d[1], r)
+    }
+
+    #[test]
+    fn every_pair_once_for_both_particles_as_a_full_sweep_sums_it() {
+        let (x, list, radius) = sorted_cloud(70);
+        let n = x.len();
+        assert!(block_len(n) < n, "the test must cut the set into blocks");
+        // Full sweep: particle i sums the term of every pair it is in, oriented lo -> hi.
+        // The last entry is the sum of |terms|, the scale of the round-off.
+        let full: Vec<(f64, f64, usize, f64)> = (0..n)
+            .map(|i| {
+                let init = (0.0, 0.0, 0, 0.0);
+                list.fold_neighbours(&x[i], &x, radius, init, |(f, s, c, a), j, d, r| {
+                    if j == i {
+                        return (f, s, c, a);
+                    }
+                    let (lo, hi, d_lo) = if i < j { (i, j, d) } else { (j, i, -d) };
+                    let (t, u) = term(lo, hi, d_lo, r);
+                    let sign = if i < j { 1.0 } else { -1.0 };
+                    (f + sign * t, s + u, c + 1, a + t.abs())
+                })
+            })
+            .collect();
+        let mut out = vec![(0.0, 0.0, 0usize); n];
+        let mut shares = PairShares::default();
+        let sweep = |out: &mut [(f64, f64, usize)], shares: &mut PairShares<(f64, f64)>| {
+            list.par_pair_sweep(
+                &x,
+                radius,
+                out,
+                shares,
+                |(f, s, c), i, j, d, r| {
+                    let (t, u) = term(i, j, d, r);
+                    ((f + t, s + u, c + 1), (-t, u))
+                },
+                |o, (t, u)| {
+                    o.0 += t;
+                    o.1 += u;
+                    o.2 += 1;
+                },
+            )
+        };
+        sweep(&mut out, &mut shares);
+        let total: f64 = out.iter().map(|o| o.0).sum();
+        for i in 0..n {
+            assert_eq!(out[i].2, full[i].2, "neighbour count of {i}");
+            // The sums differ in their order of addition (and, across a periodic cut, the two
+            // orientations of d round differently): equal to round-off of the terms' scale.
+            let tol = 1e-14 * full[i].3;
+            assert!(
+                (out[i].0 - full[i].0).abs() < tol,
+                "{i}: {:?} {:?}",
+                out[i],
+                full[i]
+            );
+            assert!((out[i].1 - full[i].1).abs() < 1e-13 * (1.0 + full[i].1));
+        }
+        // Antisymmetric shares cancel: the total is round-off of the sum of terms.
+        let scale: f64 = out.iter().map(|o| o.0.abs()).sum();
+        assert!(total.abs() < 1e-12 * scale, "{total} against {scale}");
+        // The same sums, to the last bit, on one thread and again on the pool.
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let mut again = vec![(0.0, 0.0, 0usize); n];
+        one.install(|| sweep(&mut again, &mut shares));
+        assert_eq!(again, out);
+    }
+}
