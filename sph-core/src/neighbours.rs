@@ -416,20 +416,25 @@ impl<const D: usize> CellList<D> {
         debug_assert!(radius <= self.spec.max_radius() * (1.0 + 1e-12));
         let r2 = radius * radius;
         let xi = &xs[i];
-        if !self.direct {
-            return self.fold_neighbours(xi, xs, radius, init, |acc, j, d, r| {
-                if j > i {
-                    f(acc, j, d, r)
-                } else {
-                    acc
-                }
-            });
-        }
+        let order: &[u32] = if self.direct { &[] } else { &self.order };
+        // One call site of `f`, so that it inlines into the loop.
         self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
-            let first = lo.max(i + 1);
-            for (k, xj) in xs[first.min(hi)..hi].iter().enumerate() {
-                let j = first + k;
-                let d = xq - xj;
+            let first = if order.is_empty() {
+                lo.max(i + 1).min(hi)
+            } else {
+                lo
+            };
+            for k in first..hi {
+                let j = if order.is_empty() {
+                    k
+                } else {
+                    let j = order[k] as usize;
+                    if j <= i {
+                        continue;
+                    }
+                    j
+                };
+                let d = xq - xs[j];
                 let d2 = d.norm_squared();
                 if d2 < r2 {
                     acc = f(acc, j, d, d2.sqrt());

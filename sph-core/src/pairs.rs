@@ -6,19 +6,20 @@
 //! its share. The particles are cut into blocks of consecutive indices (of the cell-sorted
 //! set, so a block is a band of cell rows); each block is one task. A share for a particle of
 //! the same block is added to it in place; one for a later block (a pair across the cut, a
-//! few per cent of the pairs) is kept in the block's list and added after the parallel
-//! sweep, block by block in order. The block size is a function of the particle count only,
-//! so the sums do not depend on the number of threads.
+//! few per cent of the pairs) is kept in a list for that block and added after the sweep,
+//! again in parallel over the blocks, each taking its lists in the order of their source
+//! blocks. The block size is a function of the particle count only, so the sums do not
+//! depend on the number of threads.
 
 use crate::neighbours::CellList;
 use crate::particles::Vector;
 use rayon::prelude::*;
 
-/// The shares for later blocks, one list per block, kept between sweeps so that the time
-/// loop does not allocate.
+/// The shares for later blocks: `lists[source][target - source - 1]`, kept between sweeps
+/// so that the time loop does not allocate.
 #[derive(Clone, Debug)]
 pub struct PairShares<T> {
-    lists: Vec<Vec<(u32, T)>>,
+    lists: Vec<Vec<Vec<(u32, T)>>>,
 }
 
 impl<T> Default for PairShares<T> {
@@ -49,7 +50,7 @@ impl<const D: usize> CellList<D> {
         add: S,
     ) where
         A: Copy + Send,
-        T: Send,
+        T: Copy + Send + Sync,
         P: Fn(A, usize, usize, Vector<D>, f64) -> (A, T) + Sync,
         S: Fn(&mut A, T) + Sync,
     {
@@ -57,11 +58,14 @@ impl<const D: usize> CellList<D> {
         let block = block_len(n);
         let blocks = n.div_ceil(block);
         shares.lists.resize_with(blocks, Vec::new);
+        for (b, lists) in shares.lists.iter_mut().enumerate() {
+            lists.resize_with(blocks - b - 1, Vec::new);
+        }
         out.par_chunks_mut(block)
             .zip(shares.lists.par_iter_mut())
             .enumerate()
             .for_each(|(b, (slice, later))| {
-                later.clear();
+                later.iter_mut().for_each(Vec::clear);
                 let start = b * block;
                 let end = start + slice.len();
                 for k in 0..slice.len() {
@@ -72,18 +76,24 @@ impl<const D: usize> CellList<D> {
                         if j < end {
                             add(&mut slice[j - start], share);
                         } else {
-                            later.push((j as u32, share));
+                            later[j / block - b - 1].push((j as u32, share));
                         }
                         acc
                     });
                     slice[k] = acc;
                 }
             });
-        for list in &mut shares.lists {
-            for (j, share) in list.drain(..) {
-                add(&mut out[j as usize], share);
-            }
-        }
+        let lists = &shares.lists;
+        out.par_chunks_mut(block)
+            .enumerate()
+            .for_each(|(c, slice)| {
+                let start = c * block;
+                for (b, source) in lists.iter().enumerate().take(c) {
+                    for &(j, share) in &source[c - b - 1] {
+                        add(&mut slice[j as usize - start], share);
+                    }
+                }
+            });
     }
 }
 

@@ -3,30 +3,12 @@
 //! `c^2 sum_j m_j v_ij . grad W_ij`) whose gradient `-sum_j m_j (psi_i/rho_i^2 + psi_j/rho_j^2)
 //! grad W_ij` enters the momentum equation and carries divergence errors away as waves.
 
-use sph_core::Vector;
-
-/// The pair's cleaning force, `-m_j (psi_i / rho_i^2 + psi_j / rho_j^2) grad W_ij`, with
-/// `psi_i / rho_i^2` given.
+/// The pair's cleaning factor, `-(psi_i / rho_i^2 + psi_j / rho_j^2)`: the force is it
+/// times `m_j grad W_ij` (with the pressure's, [`crate::momentum::pressure_coefficient`]).
+/// The psi rate's pair term `c^2 m_j v_ij . grad W_ij` is that of the velocity divergence.
 #[inline(always)]
-pub(crate) fn cleaning_force<const D: usize>(
-    grad_w: &Vector<D>,
-    m_j: f64,
-    psi_over_rho2_i: f64,
-    psi_j: f64,
-    inv_rho_j: f64,
-) -> Vector<D> {
-    -(grad_w * (m_j * (psi_over_rho2_i + psi_j * inv_rho_j * inv_rho_j)))
-}
-
-/// The pair's part of the psi rate, `c^2 m_j v_ij . grad W_ij`.
-#[inline(always)]
-pub(crate) fn cleaning_rate<const D: usize>(
-    c2: f64,
-    m_j: f64,
-    v_ij: &Vector<D>,
-    grad_w: &Vector<D>,
-) -> f64 {
-    c2 * m_j * v_ij.dot(grad_w)
+pub(crate) fn cleaning_coefficient(psi_i: f64, inv_rho_i: f64, psi_j: f64, inv_rho_j: f64) -> f64 {
+    -(psi_i * inv_rho_i * inv_rho_i + psi_j * inv_rho_j * inv_rho_j)
 }
 
 /// The damping of psi, `-sigma c psi / h`.

@@ -1,6 +1,7 @@
 //! Continuity: `d rho_i / dt = -rho_i div v_i + delta h c0 sum_j V_j psi_ij . grad W_ij`.
 //!
-//! - The velocity divergence `div v_i = -sum_j V_j (v_i - v_j) . grad W_ij`, plain, or
+//! - The velocity divergence `div v_i = -sum_j V_j (v_i - v_j) . grad W_ij` (the pair
+//!   factor `v_ij . grad W_ij` is the same for both particles), plain, or
 //!   renormalised (`L_i : G_i` with the raw gradient `G_i`, exact for linear fields also where
 //!   the support is cut by a free surface; `sph_core::terms::gradient`).
 //! - The diffusive term of delta-SPH: `psi_ij = 2 (rho_j - rho_i) (x_j - x_i) / r^2`
@@ -10,31 +11,20 @@
 
 use sph_core::Vector;
 
-/// The pair's part of the delta-SPH sum, `V_j psi_ij . grad W_ij`, with
+/// `psi_ij . grad W_ij` of the delta-SPH sum, with
 /// `psi_ij = -2 (rho_j - rho_i) x_ij / (r^2 + eta^2) - (grad rho_i + grad rho_j)`
-/// (`x_ij = x_i - x_j`; zero gradients give Molteni & Colagrossi's form).
+/// (`x_ij = x_i - x_j`; zero gradients give Molteni & Colagrossi's form). `psi_ij` is
+/// symmetric in the pair, so particle `j`'s term is `-V_i` times this where `i`'s is `V_j`.
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn delta_term<const D: usize>(
+pub(crate) fn delta_flux<const D: usize>(
     d: &Vector<D>,
     rho_i: f64,
     rho_j: f64,
     inv_r2_eta2: f64,
     grad_rho_i: &Vector<D>,
     grad_rho_j: &Vector<D>,
-    vol_j: f64,
     grad_w: &Vector<D>,
 ) -> f64 {
     let psi_ij = -d * (2.0 * (rho_j - rho_i) * inv_r2_eta2) - (grad_rho_i + grad_rho_j);
-    vol_j * psi_ij.dot(grad_w)
-}
-
-/// The pair's part of `div v_i` (plain form), `-V_j (v_i - v_j) . grad W_ij`.
-#[inline(always)]
-pub(crate) fn divergence_term<const D: usize>(
-    vol_j: f64,
-    v_ij: &Vector<D>,
-    grad_w: &Vector<D>,
-) -> f64 {
-    -(vol_j * v_ij.dot(grad_w))
+    psi_ij.dot(grad_w)
 }

@@ -1,4 +1,5 @@
-//! The geometry pass: one sweep over fluid and wall neighbours for the renormalisation
+//! The geometry pass: one sweep over the fluid pairs (each pair once for both particles,
+//! `sph_core::pairs`) and one over the wall neighbours for the renormalisation
 //! (Randles & Libersky 1996; Bonet & Lok 1999) that delta-SPH's density gradient (Antuono et
 //! al. 2010), the shift correction and the renormalised velocity divergence need, and the
 //! free-surface detection of Marrone et al. (2010) from the smallest moment eigenvalue. Each
@@ -8,6 +9,7 @@ use crate::method::Wcsph;
 use crate::options::DeltaForm;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
+use sph_core::pairs::PairShares;
 use sph_core::terms::free_surface::{min_eigenvalue, LAMBDA_NEAR};
 use sph_core::terms::gradient::{
     moment_term, renormalise_vector_with, renormalise_with, scalar_term, vector_term, Mat,
@@ -41,6 +43,43 @@ impl<const D: usize> Default for Geometry<D> {
     }
 }
 
+/// The raw sums of one particle (and one pair's share of them for its second particle):
+/// moment matrix, density gradient, kernel-gradient sum, velocity gradient.
+#[derive(Clone, Copy)]
+pub(crate) struct GeometrySums<const D: usize> {
+    moment: Mat<D>,
+    grad_rho: Vector<D>,
+    grad_w: Vector<D>,
+    grad_v: Mat<D>,
+}
+
+impl<const D: usize> GeometrySums<D> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Self {
+            moment: Mat::zeros(),
+            grad_rho: Vector::zeros(),
+            grad_w: Vector::zeros(),
+            grad_v: Mat::zeros(),
+        }
+    }
+
+    #[inline(always)]
+    fn add(&mut self, o: Self) {
+        self.moment += o.moment;
+        self.grad_rho += o.grad_rho;
+        self.grad_w += o.grad_w;
+        self.grad_v += o.grad_v;
+    }
+}
+
+/// The geometry pass's buffers, kept between evaluations.
+#[derive(Default)]
+pub(crate) struct GeometryScratch<const D: usize> {
+    sums: Vec<GeometrySums<D>>,
+    shares: PairShares<GeometrySums<D>>,
+}
+
 impl<K: KernelShape, const D: usize> Wcsph<K, D> {
     /// Whether the geometry pass is needed.
     pub(crate) fn needs_geometry(&self, free_surface: bool) -> bool {
@@ -70,43 +109,58 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let need_grad_v = self.opts.shifting && self.opts.shift_correct;
         let div_correction = self.opts.div_correction;
         let free_surface = frame.free_surface;
+        // Each term is symmetric or antisymmetric in the pair and differs between its two
+        // particles only by the neighbour's volume: `x_ij`, `grad W_ij`, `f_j - f_i` all
+        // turn sign.
+        let fluid_pair = |s: GeometrySums<D>, i: usize, j: usize, d: Vector<D>, r: f64| {
+            let grad = d * k.f_ij(r);
+            let (p, q) = (&ps[i], &ps[j]);
+            let (mut mine, mut share) = (s, GeometrySums::zero());
+            let moment = moment_term(&grad, 1.0, &d);
+            mine.moment -= moment * q.vol;
+            share.moment = -(moment * p.vol);
+            if need_grad_rho {
+                let g = scalar_term(&grad, 1.0, q.rho - p.rho);
+                mine.grad_rho += g * q.vol;
+                share.grad_rho = g * p.vol;
+            }
+            if free_surface {
+                mine.grad_w += grad * q.vol;
+                share.grad_w = -(grad * p.vol);
+            }
+            if need_grad_v {
+                let g = vector_term(&grad, 1.0, &(q.v - p.v));
+                mine.grad_v += g * q.vol;
+                share.grad_v = g * p.vol;
+            }
+            (mine, share)
+        };
+        let scratch = &mut self.geometry_scratch;
+        scratch.sums.clear();
+        scratch.sums.resize(f.len(), GeometrySums::zero());
+        fl.par_pair_sweep(
+            &f.x,
+            support,
+            &mut scratch.sums,
+            &mut scratch.shares,
+            fluid_pair,
+            GeometrySums::add,
+        );
+        let sums = &scratch.sums;
         par_gather(&mut self.geometry, |i, out| {
             let xi = f.x[i];
-            let (rho_i, v_i) = (f.rho[i], f.v[i]);
-            // (moment matrix, raw density gradient, kernel-gradient sum, raw velocity gradient)
-            type Acc<const D: usize> = (Mat<D>, Vector<D>, Vector<D>, Mat<D>);
-            let zero: Acc<D> = (Mat::zeros(), Vector::zeros(), Vector::zeros(), Mat::zeros());
-            let pair = |(m, g, c, gv): Acc<D>,
-                        vol: f64,
-                        rho_j: f64,
-                        v_j: &Vector<D>,
-                        d: Vector<D>,
-                        r: f64|
-             -> Acc<D> {
-                let grad = d * k.f_ij(r);
-                let m = m - moment_term(&grad, vol, &d);
-                let g = if need_grad_rho {
-                    g + scalar_term(&grad, vol, rho_j - rho_i)
-                } else {
-                    g
-                };
-                let c = if free_surface { c + grad * vol } else { c };
-                let gv = if need_grad_v {
-                    gv + vector_term(&grad, vol, &(v_j - v_i))
-                } else {
-                    gv
-                };
-                (m, g, c, gv)
-            };
-            let (m_f, g, c, gv) = fl.fold_neighbours(&xi, &f.x, support, zero, |acc, j, d, r| {
-                let q = &ps[j];
-                pair(acc, q.vol, q.rho, &q.v, d, r)
-            });
+            let fluid = sums[i];
+            let (m_f, g, c, gv) = (fluid.moment, fluid.grad_rho, fluid.grad_w, fluid.grad_v);
             let (m_all, c) = if has_walls {
-                let (mw, _, cw, _) =
-                    wl.fold_neighbours(&xi, &w.x, support, zero, |acc, j, d, r| {
-                        pair(acc, w.vol[j], w.rho[j], &w.v[j], d, r)
-                    });
+                // (moment matrix, kernel-gradient sum)
+                let zero = (Mat::<D>::zeros(), Vector::<D>::zeros());
+                let (mw, cw) = wl.fold_neighbours(&xi, &w.x, support, zero, |(m, c), j, d, r| {
+                    let grad = d * k.f_ij(r);
+                    let vol = w.vol[j];
+                    let m = m - moment_term(&grad, vol, &d);
+                    let c = if free_surface { c + grad * vol } else { c };
+                    (m, c)
+                });
                 (m_f + mw, c + cw)
             } else {
                 (m_f, c)

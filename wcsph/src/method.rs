@@ -9,10 +9,10 @@
 //! ([`crate::rates`]: continuity with the delta term, momentum, shifting, cleaning). Then the
 //! frame's `integrate`, `neighbours` (wrap) and `diagnostics` (blow-up checks).
 
-use crate::geometry::Geometry;
+use crate::geometry::{Geometry, GeometryScratch};
 use crate::options::WcsphOptions;
 use crate::pair_state::PairState;
-use crate::rates::Rates;
+use crate::rates::{Rates, RatesScratch};
 use sph_core::boundary::WallState;
 use sph_core::frame::{Advance, AfterStep, Frame, FrameConfig, Framed, FromOptions, Method};
 use sph_core::io::Checkpoint;
@@ -37,8 +37,10 @@ pub struct Wcsph<K: KernelShape, const D: usize> {
     /// evaluation in the EOS pass (so the pair loops do not divide).
     pub(crate) pair: Vec<PairState<D>>,
     pub(crate) geometry: Vec<Geometry<D>>,
+    pub(crate) geometry_scratch: GeometryScratch<D>,
     pub(crate) rates: Vec<Rates<D>>,
     pub(crate) rates_tmp: Vec<Rates<D>>,
+    pub(crate) rates_scratch: RatesScratch<D>,
     /// Transport-velocity formulation: the summed densities, and `v~ - v` of the previous
     /// evaluation (for the A term).
     pub(crate) summed_rho: Vec<f64>,
@@ -82,8 +84,10 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             stored: ParticleSet::new(),
             pair: vec![PairState::default(); n],
             geometry: vec![Geometry::default(); n],
+            geometry_scratch: GeometryScratch::default(),
             rates: vec![Rates::default(); n],
             rates_tmp: Vec::with_capacity(n),
+            rates_scratch: RatesScratch::default(),
             summed_rho: vec![0.0; n],
             shift_prev: Vec::with_capacity(n),
             dt_step: 0.0,

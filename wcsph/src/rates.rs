@@ -1,13 +1,14 @@
-//! The rates pass: one sweep over the fluid and one over the wall neighbours of each
-//! particle, fusing the continuity equation with its delta term ([`crate::continuity`]), the
+//! The rates pass: one sweep over the fluid pairs, each pair evaluated once for both of its
+//! particles (`sph_core::pairs`), then one over the wall neighbours of each particle,
+//! fusing the continuity equation with its delta term ([`crate::continuity`]), the
 //! momentum equation ([`crate::momentum`], the laminar term of `sph_core::terms::viscosity`),
 //! divergence cleaning ([`crate::cleaning`]) and the concentration gradient of particle
 //! shifting (`sph_core::terms::shifting`); then each particle's rates from its sums
 //! ([`RatesPass::finish`]). The sums that a configuration does not need are not accumulated
 //! (`SHIFT`, `DIVC`), so that the others stay in registers.
 
-use crate::cleaning::{cleaning_damping, cleaning_force, cleaning_rate};
-use crate::continuity::{delta_term, divergence_term};
+use crate::cleaning::{cleaning_coefficient, cleaning_damping};
+use crate::continuity::delta_flux;
 use crate::geometry::Geometry;
 use crate::method::{Wcsph, PSI};
 use crate::momentum::{monaghan_term, pressure_coefficient, MONAGHAN_ETA2_OVER_H2};
@@ -16,6 +17,7 @@ use sph_core::boundary::{WallSlip, WallState};
 use sph_core::eos::EquationOfState;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
+use sph_core::pairs::PairShares;
 use sph_core::terms::free_surface::{LAMBDA_NEAR, LAMBDA_SURFACE};
 use sph_core::terms::gradient::{vector_term, Mat};
 use sph_core::terms::shifting::{
@@ -47,9 +49,10 @@ impl<const D: usize> Default for Rates<D> {
     }
 }
 
-/// The sums of one particle over its fluid neighbours.
+/// The sums of one particle over its fluid neighbours (and, in the pair sweep, one pair's
+/// share of them for its second particle).
 #[derive(Clone, Copy)]
-struct FluidSums<const D: usize> {
+pub(crate) struct FluidSums<const D: usize> {
     /// Acceleration.
     a: Vector<D>,
     /// Raw velocity gradient `sum V (v_j - v_i) grad W^T` (`DIVC`).
@@ -62,6 +65,44 @@ struct FluidSums<const D: usize> {
     dpsi: f64,
     /// The weighted concentration gradient (`SHIFT`).
     conc: Vector<D>,
+}
+
+impl<const D: usize> FluidSums<D> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Self {
+            a: Vector::zeros(),
+            grad_v: Mat::zeros(),
+            div: 0.0,
+            delta: 0.0,
+            dpsi: 0.0,
+            conc: Vector::zeros(),
+        }
+    }
+
+    /// Adds a pair's share; the sums a configuration does not accumulate are left out.
+    #[inline(always)]
+    fn add<const SHIFT: bool, const DIVC: bool>(&mut self, share: Self) {
+        self.a += share.a;
+        if DIVC {
+            self.grad_v += share.grad_v;
+        } else {
+            self.div += share.div;
+        }
+        self.delta += share.delta;
+        self.dpsi += share.dpsi;
+        if SHIFT {
+            self.conc += share.conc;
+        }
+    }
+}
+
+/// The rates pass's buffers, kept between evaluations so that the time loop does not
+/// allocate: the fluid sums of every particle and the pair shares across block cuts.
+#[derive(Default)]
+pub(crate) struct RatesScratch<const D: usize> {
+    sums: Vec<FluidSums<D>>,
+    shares: PairShares<FluidSums<D>>,
 }
 
 /// The sums of one particle over its wall neighbours.
@@ -112,8 +153,6 @@ struct Own<const D: usize> {
     po: f64,
     inv_rho: f64,
     grad_rho: Vector<D>,
-    c: f64,
-    psi_over_rho2: f64,
 }
 
 impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
@@ -132,77 +171,76 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
         }
     }
 
-    /// One fluid neighbour's contribution.
+    /// One fluid pair `i < j` (`d = x_i - x_j`): particle `i`'s sums with the pair added,
+    /// and `j`'s share. The pair factors are evaluated once: every term is antisymmetric or
+    /// symmetric in the pair and differs between the two particles only by the neighbour's
+    /// mass or volume.
     #[inline(always)]
     fn fluid_pair<const SHIFT: bool, const DIVC: bool>(
         &self,
-        me: &Own<D>,
         s: FluidSums<D>,
+        i: usize,
         j: usize,
         d: Vector<D>,
         r: f64,
-    ) -> FluidSums<D> {
+    ) -> (FluidSums<D>, FluidSums<D>) {
         let (wr, fr) = self.kernel_terms::<SHIFT>(r);
         let grad = d * fr;
-        let q = &self.pair[j];
-        let vol_j = q.vol;
-        let m_j = vol_j * q.rho;
-        let vij = me.v - q.v;
+        let (p, q) = (&self.pair[i], &self.pair[j]);
+        let (vol_i, vol_j) = (p.vol, q.vol);
+        let (m_i, m_j) = (vol_i * p.rho, vol_j * q.rho);
+        let vij = p.v - q.v;
         let r2 = r * r;
         let inv_r2 = 1.0 / (r2 + self.eta2);
-        let mut coef = pressure_coefficient(m_j, me.po, q.po);
+        // The force on i per unit mass of j (and on j, with the sign turned, per unit mass
+        // of i): pressure, artificial viscosity, cleaning, laminar viscosity.
+        let mut coef = pressure_coefficient(p.po, q.po);
         if self.alpha > 0.0 {
             let vr = vij.dot(&d);
             if vr < 0.0 {
-                let c_bar = 0.5 * (me.c + self.eos.sound_speed(q.rho));
-                coef += monaghan_term(m_j, self.alpha, c_bar, self.h, vr, r2, self.eta2_av) * 2.0
-                    / (me.rho + q.rho);
+                let c_bar = 0.5 * (self.eos.sound_speed(p.rho) + self.eos.sound_speed(q.rho));
+                coef += monaghan_term(self.alpha, c_bar, self.h, vr, r2, self.eta2_av) * 2.0
+                    / (p.rho + q.rho);
             }
         }
-        let mut a = s.a + grad * coef;
+        if let Some(psi) = self.psi {
+            coef += cleaning_coefficient(psi[i], p.inv_rho, psi[j], q.inv_rho);
+        }
+        let mut force = grad * coef;
         if self.viscous {
-            let visc = morris_coefficient(m_j, self.nu, me.inv_rho, q.inv_rho);
-            a += vij * laplacian_factor_inv(visc, fr, r2, inv_r2);
+            let visc = morris_coefficient(1.0, self.nu, p.inv_rho, q.inv_rho);
+            force += vij * laplacian_factor_inv(visc, fr, r2, inv_r2);
         }
-        let delta = if self.delta {
-            s.delta
-                + delta_term(
-                    &d,
-                    me.rho,
-                    q.rho,
-                    inv_r2,
-                    &me.grad_rho,
-                    &q.grad_rho,
-                    vol_j,
-                    &grad,
-                )
-        } else {
-            s.delta
-        };
-        let dpsi = if let Some(psi) = self.psi {
-            a += cleaning_force(&grad, m_j, me.psi_over_rho2, psi[j], q.inv_rho);
-            s.dpsi + cleaning_rate(self.c0 * self.c0, m_j, &vij, &grad)
-        } else {
-            s.dpsi
-        };
-        let conc = if SHIFT {
-            s.conc + grad * (vol_j * self.shift_weight(wr))
-        } else {
-            s.conc
-        };
-        let (grad_v, div) = if DIVC {
-            (s.grad_v - vector_term(&grad, vol_j, &vij), s.div)
-        } else {
-            (s.grad_v, s.div + divergence_term(vol_j, &vij, &grad))
-        };
-        FluidSums {
-            a,
-            grad_v,
-            div,
-            delta,
-            dpsi,
-            conc,
+        // v_ij . grad W_ij: the divergence's and the psi rate's factor, the same for both.
+        let vg = vij.dot(&grad);
+        let mut mine = s;
+        let mut share = FluidSums::zero();
+        mine.a += force * m_j;
+        share.a = -(force * m_i);
+        if self.delta {
+            let flux = delta_flux(&d, p.rho, q.rho, inv_r2, &p.grad_rho, &q.grad_rho, &grad);
+            mine.delta += vol_j * flux;
+            share.delta = -(vol_i * flux);
         }
+        if self.psi.is_some() {
+            let c2 = self.c0 * self.c0;
+            mine.dpsi += c2 * m_j * vg;
+            share.dpsi = c2 * m_i * vg;
+        }
+        if SHIFT {
+            let weighted = grad * self.shift_weight(wr);
+            mine.conc += weighted * vol_j;
+            share.conc = -(weighted * vol_i);
+        }
+        if DIVC {
+            let outer = vector_term(&grad, 1.0, &vij);
+            mine.grad_v -= outer * vol_j;
+            share.grad_v = -(outer * vol_i);
+        } else {
+            mine.div -= vol_j * vg;
+            share.div = -(vol_i * vg);
+        }
+        (mine, share)
     }
 
     /// One wall neighbour's contribution (Adami et al. 2012: the wall particle carries the
@@ -223,16 +261,14 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
         let vol_w = self.walls.vol[j];
         let m_w = rho_w * vol_w;
         let r2 = r * r;
-        let mut coef = pressure_coefficient(m_w, me.po, st.p / (rho_w * rho_w));
+        let mut coef = pressure_coefficient(me.po, st.p / (rho_w * rho_w));
         let v_rel = me.v - st.v_visc;
         let vr = v_rel.dot(&d);
         if self.alpha > 0.0 && vr < 0.0 {
-            // The same mean density as the fluid pairs', written as the wall loop always had
-            // it (a different rounding; kept so that results stay bit for bit).
-            coef += monaghan_term(m_w, self.alpha, self.c0, self.h, vr, r2, self.eta2_av)
-                / (0.5 * (me.rho + rho_w));
+            coef += monaghan_term(self.alpha, self.c0, self.h, vr, r2, self.eta2_av) * 2.0
+                / (me.rho + rho_w);
         }
-        let mut a = s.a + grad * coef;
+        let mut a = s.a + grad * (m_w * coef);
         if self.viscous && !self.free_slip {
             let visc = morris_coefficient(m_w, self.nu, me.inv_rho, 1.0 / rho_w);
             a += v_rel * laplacian_factor(visc, fr, r2, self.eta2);
@@ -246,9 +282,7 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
         let (grad_v, div) = if DIVC {
             (s.grad_v - vector_term(&grad, vol_w, &dv), s.div)
         } else {
-            // The fluid pairs' divergence term with the volume applied first (a different
-            // rounding; kept so that results stay bit for bit).
-            (s.grad_v, s.div - (dv * vol_w).dot(&grad))
+            (s.grad_v, s.div - vol_w * dv.dot(&grad))
         };
         WallSums {
             a,
@@ -314,10 +348,23 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
         &self,
         fluid_list: &sph_core::CellList<D>,
         wall_list: Option<&sph_core::CellList<D>>,
+        scratch: &mut RatesScratch<D>,
         out: &mut [Rates<D>],
     ) {
         let support = self.kernel.support();
         let (f, w) = (self.fluid, self.walls);
+        let sums = &mut scratch.sums;
+        sums.clear();
+        sums.resize(out.len(), FluidSums::zero());
+        fluid_list.par_pair_sweep(
+            &f.x,
+            support,
+            sums,
+            &mut scratch.shares,
+            |s, i, j, d, r| self.fluid_pair::<SHIFT, DIVC>(s, i, j, d, r),
+            |o, share| o.add::<SHIFT, DIVC>(share),
+        );
+        let sums = &scratch.sums;
         par_gather(out, |i, out| {
             let xi = f.x[i];
             let p = &self.pair[i];
@@ -327,20 +374,7 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
                 po: p.po,
                 inv_rho: p.inv_rho,
                 grad_rho: p.grad_rho,
-                c: self.eos.sound_speed(p.rho),
-                psi_over_rho2: self.psi.map_or(0.0, |s| s[i] * p.inv_rho * p.inv_rho),
             };
-            let zero = FluidSums {
-                a: Vector::zeros(),
-                grad_v: Mat::zeros(),
-                div: 0.0,
-                delta: 0.0,
-                dpsi: 0.0,
-                conc: Vector::zeros(),
-            };
-            let fluid = fluid_list.fold_neighbours(&xi, &f.x, support, zero, |s, j, d, r| {
-                self.fluid_pair::<SHIFT, DIVC>(&me, s, j, d, r)
-            });
             let walls = wall_list.map(|wl| {
                 let zero = WallSums {
                     a: Vector::zeros(),
@@ -352,7 +386,7 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
                     self.wall_pair::<SHIFT, DIVC>(&me, s, j, d, r)
                 })
             });
-            *out = self.finish::<SHIFT, DIVC>(i, &me, fluid, walls);
+            *out = self.finish::<SHIFT, DIVC>(i, &me, sums[i], walls);
         });
     }
 }
@@ -409,12 +443,12 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         };
         let fl = &frame.fluid_list;
         let wl = frame.has_walls.then_some(&frame.wall_list);
-        let out = &mut self.rates;
+        let (scratch, out) = (&mut self.rates_scratch, &mut self.rates);
         match (self.opts.shifting, self.opts.div_correction) {
-            (false, false) => pass.run::<false, false>(fl, wl, out),
-            (true, false) => pass.run::<true, false>(fl, wl, out),
-            (false, true) => pass.run::<false, true>(fl, wl, out),
-            (true, true) => pass.run::<true, true>(fl, wl, out),
+            (false, false) => pass.run::<false, false>(fl, wl, scratch, out),
+            (true, false) => pass.run::<true, false>(fl, wl, scratch, out),
+            (false, true) => pass.run::<false, true>(fl, wl, scratch, out),
+            (true, true) => pass.run::<true, true>(fl, wl, scratch, out),
         }
     }
 }
