@@ -32,34 +32,23 @@ use crate::gradients::Node;
 use sph_core::boundary::WallState;
 use sph_core::conservative::ConservedRates;
 use sph_core::eos::EquationOfState;
+use sph_core::pairs::PairShares;
 use sph_core::reconstruction::{hydrostatic_pair, Limiter};
 use sph_core::riemann::{flux, star_pressure, RiemannChoice};
 use sph_core::terms::viscosity::{eta2, laplacian_factor, morris_coefficient};
 use sph_core::{CellList, Kernel, KernelShape, ParticleSet, Vector};
 
-/// Particles per task of the flux pass.
-const PAIR_CHUNK: usize = 256;
-
-/// A pair's share for its particle of higher index, left by the lower one.
-#[derive(Clone, Copy, Debug)]
-pub struct Deferred<const D: usize> {
-    hi: u32,
-    mass: f64,
-    momentum: Vector<D>,
-    volume: f64,
-}
-
-/// The deferred shares of the flux pass, one list per chunk of particles, kept between
+/// The flux pass's pair shares across block cuts (`sph_core::pairs`), kept between
 /// evaluations so that the time loop does not allocate.
 #[derive(Clone, Debug, Default)]
 pub struct PairScratch<const D: usize> {
-    lists: Vec<Vec<Deferred<D>>>,
+    shares: PairShares<PairFlux<D>>,
 }
 
 /// What one pair gives the particle of lower index (the other takes `-mass`, `-momentum`
 /// and the same `volume`).
-#[derive(Clone, Copy)]
-struct PairFlux<const D: usize> {
+#[derive(Clone, Copy, Debug)]
+pub struct PairFlux<const D: usize> {
     mass: f64,
     momentum: Vector<D>,
     volume: f64,
@@ -105,85 +94,64 @@ pub struct FluxPass<'a, K: KernelShape, const D: usize> {
 
 impl<K: KernelShape, const D: usize> FluxPass<'_, K, D> {
     /// Writes every particle's rates. Each fluid pair is evaluated once, by its particle of
-    /// lower index: that particle adds the flux to its own sums and leaves the negation (the
-    /// same volume rate) in its chunk's list for the other, which takes them in a second,
-    /// serial sweep in chunk order; so the sums do not depend on the thread count.
+    /// lower index, which adds the flux to its own sums and hands the negation (the same
+    /// volume rate) to the other (`sph_core::pairs::par_pair_sweep`: the sums do not depend
+    /// on the thread count); then each particle adds its walls and the body force.
     pub fn run(&self, rates: &mut [ConservedRates<D>], scratch: &mut PairScratch<D>) {
         use rayon::prelude::*;
         let support = self.kernel.support();
         let eta2 = eta2(self.kernel.h);
-        let chunks = rates.len().div_ceil(PAIR_CHUNK);
-        scratch.lists.resize_with(chunks, Vec::new);
-        rates
-            .par_chunks_mut(PAIR_CHUNK)
-            .zip(scratch.lists.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, (out, later))| {
-                later.clear();
-                for (k, o) in out.iter_mut().enumerate() {
-                    *o = self.own_rates(c * PAIR_CHUNK + k, support, eta2, later);
-                }
-            });
-        for list in &scratch.lists {
-            for e in list {
-                let r = &mut rates[e.hi as usize];
-                r.dm += e.mass;
-                r.dq += e.momentum;
-                r.dw += e.volume;
-            }
-        }
-    }
-
-    /// Particle `i`'s rates from its pairs with higher-index fluid particles (their shares
-    /// pushed to `later`), its walls and the body force.
-    #[inline(always)]
-    fn own_rates(
-        &self,
-        i: usize,
-        support: f64,
-        eta2: f64,
-        later: &mut Vec<Deferred<D>>,
-    ) -> ConservedRates<D> {
-        let me = &self.nodes[i];
-        let xi = self.x[i];
-        let acc = (0.0, Vector::<D>::zeros(), 0.0);
-        let (dm, dq, dw) = self.fluid_list.fold_neighbours_above(
-            i,
+        rates.fill(ConservedRates::default());
+        self.fluid_list.par_pair_sweep(
             self.x,
             support,
-            acc,
-            |(dm, dq, dw), j, d, r| {
+            rates,
+            &mut scratch.shares,
+            |mut acc, i, j, d, r| {
                 // delta = x_j - x_i, from the lower index to the higher.
-                let p = self.pair(me, &self.nodes[j], -d, r, eta2);
-                later.push(Deferred {
-                    hi: j as u32,
+                let p = self.pair(&self.nodes[i], &self.nodes[j], -d, r, eta2);
+                acc.dm += p.mass;
+                acc.dq += p.momentum;
+                acc.dw += p.volume;
+                let share = PairFlux {
                     mass: -p.mass,
                     momentum: -p.momentum,
                     volume: p.volume,
-                });
-                (dm + p.mass, dq + p.momentum, dw + p.volume)
+                };
+                (acc, share)
+            },
+            |o, share| {
+                o.dm += share.mass;
+                o.dq += share.momentum;
+                o.dw += share.volume;
             },
         );
-        let (dq, dw) = if !self.has_walls {
-            (dq, dw)
-        } else {
-            self.wall_list.fold_neighbours(
-                &xi,
+        rates
+            .par_iter_mut()
+            .with_min_len(256)
+            .enumerate()
+            .for_each(|(i, o)| self.finish(i, o, support, eta2));
+    }
+
+    /// Particle `i`'s walls, body force and transport velocity, added to its fluid sums.
+    #[inline(always)]
+    fn finish(&self, i: usize, o: &mut ConservedRates<D>, support: f64, eta2: f64) {
+        let me = &self.nodes[i];
+        if self.has_walls {
+            let (dq, dw) = self.wall_list.fold_neighbours(
+                &self.x[i],
                 &self.walls.x,
                 support,
-                (dq, dw),
+                (o.dq, o.dw),
                 |(dq, dw), k, d, r| {
                     let (q, v) = self.wall_pair(me, k, -d, r, eta2);
                     (dq + q, dw + v)
                 },
-            )
-        };
-        ConservedRates {
-            dm,
-            dq: dq + self.accel * (me.w * me.rho),
-            dw,
-            v0: me.v0,
+            );
+            (o.dq, o.dw) = (dq, dw);
         }
+        o.dq += self.accel * (me.w * me.rho);
+        o.v0 = me.v0;
     }
 
     /// The MUSCL pressure states either side of the midpoint, about the hydrostatic

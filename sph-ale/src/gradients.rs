@@ -1,4 +1,5 @@
-//! The gradient pass: one sweep over fluid and wall neighbours that gives each particle what
+//! The gradient pass: one sweep over the fluid pairs (each pair once for both particles,
+//! `sph_core::pairs`) and one over the wall neighbours that gives each particle what
 //! its pair fluxes read ([`Node`]): its state, the renormalised gradients of pressure and
 //! velocity for the MUSCL reconstruction (`sph_core::terms::gradient`; Vila 1999 reconstructs
 //! from particle gradients), and its transport velocity `v0` (with the shifting velocity of
@@ -8,6 +9,7 @@
 use crate::options::Transport;
 use sph_core::boundary::WallState;
 use sph_core::neighbours::par_gather;
+use sph_core::pairs::PairShares;
 use sph_core::reconstruction::barth_jespersen;
 use sph_core::riemann::Side;
 use sph_core::terms::free_surface::min_eigenvalue;
@@ -103,13 +105,14 @@ pub struct GradientPass<'a, K: KernelShape, const D: usize> {
     pub max_shift_speed: f64,
     /// Whether the scene has a free surface (the shift is then tangential near it).
     pub free_surface: bool,
-    /// `W(dx)`, the reference of the anti-clustering weight.
-    pub w_dx: f64,
+    /// `1 / W(dx)`, the reference of the anti-clustering weight.
+    pub inv_w_dx: f64,
 }
 
-/// The sums of one particle over its neighbours.
+/// The sums of one particle over its neighbours (and, in the pair sweep, one pair's share of
+/// them for its second particle, its pressure difference as both ends of the range).
 #[derive(Clone, Copy)]
-struct Sums<const D: usize> {
+pub struct Sums<const D: usize> {
     moment: Mat<D>,
     grad_p: Vector<D>,
     grad_v: Mat<D>,
@@ -119,13 +122,81 @@ struct Sums<const D: usize> {
     p_range: (f64, f64),
 }
 
+impl<const D: usize> Sums<D> {
+    #[inline(always)]
+    fn zero() -> Self {
+        Self {
+            moment: Mat::zeros(),
+            grad_p: Vector::zeros(),
+            grad_v: Mat::zeros(),
+            conc: Vector::zeros(),
+            kernel_grad: Vector::zeros(),
+            p_range: (0.0, 0.0),
+        }
+    }
+
+    /// Adds a share (the sums a configuration does not need are left out).
+    #[inline(always)]
+    fn add<const PRESSURE: bool, const SHIFT: bool>(&mut self, o: &Self) {
+        self.moment += o.moment;
+        self.grad_v += o.grad_v;
+        if PRESSURE {
+            self.grad_p += o.grad_p;
+            self.p_range = (
+                self.p_range.0.min(o.p_range.0),
+                self.p_range.1.max(o.p_range.1),
+            );
+        }
+        if SHIFT {
+            self.conc += o.conc;
+            self.kernel_grad += o.kernel_grad;
+        }
+    }
+}
+
+/// The gradient pass's buffers, kept between evaluations so that the time loop does not
+/// allocate.
+#[derive(Clone, Default)]
+pub struct GradientScratch<const D: usize> {
+    sums: Vec<Sums<D>>,
+    shares: PairShares<Sums<D>>,
+}
+
 impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
     /// Writes every particle's node.
-    pub fn run(&self, nodes: &mut [Node<D>]) {
+    pub fn run(&self, nodes: &mut [Node<D>], scratch: &mut GradientScratch<D>) {
+        let pressure = self.gradients && self.pressure;
+        match (pressure, self.transport == Transport::Shifted) {
+            (true, true) => self.run_with::<true, true>(nodes, scratch),
+            (true, false) => self.run_with::<true, false>(nodes, scratch),
+            (false, true) => self.run_with::<false, true>(nodes, scratch),
+            (false, false) => self.run_with::<false, false>(nodes, scratch),
+        }
+    }
+
+    /// [`run`](Self::run) with the pressure sums (`PRESSURE`) and the shifting sums
+    /// (`SHIFT`) or without.
+    fn run_with<const PRESSURE: bool, const SHIFT: bool>(
+        &self,
+        nodes: &mut [Node<D>],
+        scratch: &mut GradientScratch<D>,
+    ) {
         let f = self.fluid;
-        let shifted = self.transport == Transport::Shifted;
-        let sweep = self.gradients || shifted;
+        let sweep = self.gradients || SHIFT;
         let support = self.kernel.support();
+        if sweep {
+            scratch.sums.clear();
+            scratch.sums.resize(f.len(), Sums::zero());
+            self.fluid_list.par_pair_sweep(
+                &f.x,
+                support,
+                &mut scratch.sums,
+                &mut scratch.shares,
+                |s, i, j, d, r| self.fluid_pair::<PRESSURE, SHIFT>(s, i, j, d, r),
+                |o, share| o.add::<PRESSURE, SHIFT>(&share),
+            );
+        }
+        let sums = &scratch.sums;
         par_gather(nodes, |i, node| {
             let (xi, vi, pi, rhoi) = (f.x[i], f.v[i], f.p[i], f.rho[i]);
             let rho_g = self.gravity * rhoi;
@@ -147,16 +218,10 @@ impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
             if !sweep {
                 return;
             }
-            let pressure = self.gradients && self.pressure;
-            let s = match (pressure, shifted) {
-                (true, true) => self.sums::<true, true>(xi, vi, pi, rho_g),
-                (true, false) => self.sums::<true, false>(xi, vi, pi, rho_g),
-                (false, true) => self.sums::<false, true>(xi, vi, pi, rho_g),
-                (false, false) => self.sums::<false, false>(xi, vi, pi, rho_g),
-            };
+            let s = self.wall_sums::<PRESSURE, SHIFT>(sums[i], xi, vi, pi, rho_g);
             let inverse = guarded_inverse(&s.moment, LAMBDA_GUARD);
             if self.gradients {
-                if pressure {
+                if PRESSURE {
                     node.grad_p = renormalise_with(inverse, s.grad_p);
                 }
                 node.grad_v = renormalise_vector_with(inverse, s.grad_v);
@@ -164,60 +229,97 @@ impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
                     self.bound(node, &s, rho_g, support);
                 }
             }
-            if shifted {
+            if SHIFT {
                 node.v0 = vi + self.shift(&s, inverse);
             }
         });
     }
 
-    /// The neighbour sums of one particle: the moment matrix and velocity gradient always,
-    /// the pressure gradient and range with `PRESSURE`, the shifting sums with `SHIFT`.
+    /// One neighbour's terms in particle `i`'s sums, for a neighbour of volume `vol`,
+    /// pressure `p` and velocity `v` at `d = x_i - x_j` (`w`, `fr`: the kernel and `F_ij`).
     #[inline(always)]
-    fn sums<const PRESSURE: bool, const SHIFT: bool>(
+    #[allow(clippy::too_many_arguments)]
+    fn term<const PRESSURE: bool, const SHIFT: bool>(
         &self,
+        mut s: Sums<D>,
+        (w, fr): (f64, f64),
+        vol: f64,
+        (p_i, p): (f64, f64),
+        v_ij: &Vector<D>,
+        rho_g: &Vector<D>,
+        d: &Vector<D>,
+    ) -> Sums<D> {
+        let grad = d * fr;
+        s.moment -= moment_term(&grad, vol, d);
+        s.grad_v += vector_term(&grad, vol, &(-v_ij));
+        if PRESSURE {
+            let dp = p - p_i + rho_g.dot(d);
+            s.grad_p += scalar_term(&grad, vol, p - p_i);
+            s.p_range = (s.p_range.0.min(dp), s.p_range.1.max(dp));
+        }
+        if SHIFT {
+            s.conc += grad * (vol * anti_clustering_weight(w * self.inv_w_dx));
+            s.kernel_grad += grad * vol;
+        }
+        s
+    }
+
+    /// One fluid pair `i < j` (`d = x_i - x_j`): `i`'s sums with the pair added, and `j`'s
+    /// share, the same terms seen from `j` (`d`, `grad W` and the differences turned).
+    #[inline(always)]
+    fn fluid_pair<const PRESSURE: bool, const SHIFT: bool>(
+        &self,
+        s: Sums<D>,
+        i: usize,
+        j: usize,
+        d: Vector<D>,
+        r: f64,
+    ) -> (Sums<D>, Sums<D>) {
+        let f = self.fluid;
+        let kernel = self.kernel.w_and_f_ij(r);
+        let v_ij = f.v[i] - f.v[j];
+        let (p_i, p_j) = (f.p[i], f.p[j]);
+        let mine = self.term::<PRESSURE, SHIFT>(
+            s,
+            kernel,
+            f.vol[j],
+            (p_i, p_j),
+            &v_ij,
+            &(self.gravity * f.rho[i]),
+            &d,
+        );
+        let share = self.term::<PRESSURE, SHIFT>(
+            Sums::zero(),
+            kernel,
+            f.vol[i],
+            (p_j, p_i),
+            &(-v_ij),
+            &(self.gravity * f.rho[j]),
+            &(-d),
+        );
+        (mine, share)
+    }
+
+    /// Particle `i`'s sums `s` over its fluid neighbours with its wall neighbours added.
+    #[inline(always)]
+    fn wall_sums<const PRESSURE: bool, const SHIFT: bool>(
+        &self,
+        s: Sums<D>,
         xi: Vector<D>,
         vi: Vector<D>,
         pi: f64,
         rho_g: Vector<D>,
     ) -> Sums<D> {
-        let f = self.fluid;
-        let support = self.kernel.support();
-        let pair = |mut s: Sums<D>, vol: f64, p: f64, v: &Vector<D>, d: Vector<D>, r: f64| {
-            let (w, fr) = self.kernel.w_and_f_ij(r);
-            let grad = d * fr;
-            s.moment -= moment_term(&grad, vol, &d);
-            s.grad_v += vector_term(&grad, vol, &(v - vi));
-            if PRESSURE {
-                let dp = p - pi + rho_g.dot(&d);
-                s.grad_p += scalar_term(&grad, vol, p - pi);
-                s.p_range = (s.p_range.0.min(dp), s.p_range.1.max(dp));
-            }
-            if SHIFT {
-                s.conc += grad * (vol * anti_clustering_weight(w / self.w_dx));
-                s.kernel_grad += grad * vol;
-            }
-            s
-        };
-        let zero = Sums {
-            moment: Mat::zeros(),
-            grad_p: Vector::zeros(),
-            grad_v: Mat::zeros(),
-            conc: Vector::zeros(),
-            kernel_grad: Vector::zeros(),
-            p_range: (0.0, 0.0),
-        };
-        let s = self
-            .fluid_list
-            .fold_neighbours(&xi, &f.x, support, zero, |s, j, d, r| {
-                pair(s, f.vol[j], f.p[j], &f.v[j], d, r)
-            });
         if !self.has_walls {
             return s;
         }
+        let support = self.kernel.support();
         let (wx, wvol, ws) = (&self.walls.x, &self.walls.vol, self.wall_state);
         self.wall_list
             .fold_neighbours(&xi, wx, support, s, |s, k, d, r| {
-                pair(s, wvol[k], ws[k].p, &ws[k].v_visc, d, r)
+                let kernel = self.kernel.w_and_f_ij(r);
+                let v_ij = vi - ws[k].v_visc;
+                self.term::<PRESSURE, SHIFT>(s, kernel, wvol[k], (pi, ws[k].p), &v_ij, &rho_g, &d)
             })
     }
 

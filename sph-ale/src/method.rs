@@ -10,7 +10,7 @@
 //! or RK2, `sph_core::time`), `neighbours` (wrap) and `diagnostics`.
 
 use crate::fluxes::{FluxPass, PairScratch};
-use crate::gradients::{GradientPass, Node};
+use crate::gradients::{GradientPass, GradientScratch, Node};
 use crate::options::{AleOptions, Transport};
 use sph_core::boundary::{WallSlip, WallState};
 use sph_core::conservative::{ConservativeMethod, ConservativeStepping, ConservedRates};
@@ -34,6 +34,7 @@ pub struct SphAle<K: KernelShape, const D: usize> {
     pub(crate) nodes: Vec<Node<D>>,
     pub(crate) rates: Vec<ConservedRates<D>>,
     pub(crate) pair_scratch: PairScratch<D>,
+    pub(crate) gradient_scratch: GradientScratch<D>,
     pub(crate) wall_state: Vec<WallState<D>>,
     /// Unit normals of the wall particles into the fluid: the scene's, else estimated from
     /// the initial fluid (`sph_core::terms::wall_normals`).
@@ -69,6 +70,7 @@ impl<K: KernelShape, const D: usize> SphAle<K, D> {
             nodes: vec![Node::default(); n],
             rates: vec![ConservedRates::default(); n],
             pair_scratch: PairScratch::default(),
+            gradient_scratch: GradientScratch::default(),
             wall_state: vec![
                 WallState {
                     p: eos.background(),
@@ -144,10 +146,10 @@ impl<K: KernelShape, const D: usize> SphAle<K, D> {
             shift_scale: self.opts.shift_coeff * frame.kernel.h * u_max,
             max_shift_speed: u_max,
             free_surface: frame.free_surface,
-            w_dx: frame.kernel.w(frame.dx),
+            inv_w_dx: 1.0 / frame.kernel.w(frame.dx),
         };
         let t0 = std::time::Instant::now();
-        gradients.run(&mut self.nodes);
+        gradients.run(&mut self.nodes, &mut self.gradient_scratch);
         frame.timings.add("gradients", t0.elapsed().as_secs_f64());
         let pass = FluxPass {
             kernel: &frame.kernel,

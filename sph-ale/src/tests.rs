@@ -2,7 +2,7 @@
 //! against the exact Taylor-Green acceleration, conservation to round-off, Eulerian particles,
 //! a tank at rest, restart.
 
-use crate::gradients::{GradientPass, Node};
+use crate::gradients::{GradientPass, GradientScratch, Node};
 use crate::method::{SphAle, SphAleSolver};
 use crate::options::{AleOptions, Transport};
 use sph_core::eos::EquationOfState;
@@ -79,10 +79,10 @@ fn renormalised_gradients_of_linear_fields_are_exact_and_pass_the_range_bound() 
             shift_scale: 0.0,
             max_shift_speed: 1.0,
             free_surface: false,
-            w_dx: kernel.w(dx),
+            inv_w_dx: 1.0 / kernel.w(dx),
         };
         let mut nodes = vec![Node::default(); fluid.len()];
-        pass.run(&mut nodes);
+        pass.run(&mut nodes, &mut GradientScratch::default());
         let mut checked = 0;
         for (i, node) in nodes.iter().enumerate() {
             let x = fluid.x[i];
