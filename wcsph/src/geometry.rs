@@ -108,7 +108,11 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         let need_grad_rho = self.needs_grad_rho();
         let need_grad_v = self.opts.shifting && self.opts.shift_correct;
         let div_correction = self.opts.div_correction;
-        let free_surface = frame.free_surface;
+        // The free-surface indicator and normal serve the shifting only.
+        let free_surface = frame.free_surface && self.opts.shifting;
+        // The moment over the walls too: for the surface indicator and the divergence
+        // correction (the density and velocity gradients take the fluid's).
+        let need_m_all = free_surface || div_correction;
         // Each term is symmetric or antisymmetric in the pair and differs between its two
         // particles only by the neighbour's volume: `x_ij`, `grad W_ij`, `f_j - f_i` all
         // turn sign.
@@ -151,7 +155,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             let xi = f.x[i];
             let fluid = sums[i];
             let (m_f, g, c, gv) = (fluid.moment, fluid.grad_rho, fluid.grad_w, fluid.grad_v);
-            let (m_all, c) = if has_walls {
+            let (m_all, c) = if has_walls && need_m_all {
                 // (moment matrix, kernel-gradient sum)
                 let zero = (Mat::<D>::zeros(), Vector::<D>::zeros());
                 let (mw, cw) = wl.fold_neighbours(&xi, &w.x, support, zero, |(m, c), j, d, r| {
@@ -165,8 +169,14 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             } else {
                 (m_f, c)
             };
-            let l_f = m_f.try_inverse();
-            let l_all = m_all.try_inverse();
+            let l_f = (need_grad_rho || need_grad_v)
+                .then(|| m_f.try_inverse())
+                .flatten();
+            let l_all = if need_m_all {
+                m_all.try_inverse()
+            } else {
+                None
+            };
             let mut geo = Geometry::default();
             if need_grad_rho {
                 geo.grad_rho = renormalise_with(l_f, g);
