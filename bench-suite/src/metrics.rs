@@ -202,9 +202,11 @@ pub fn noise_about_linear_fit<K: KernelShape>(
     f: &[f64],
     grid: &CellList<2>,
 ) -> Option<f64> {
+    use rayon::prelude::*;
     let radius = kernel.support();
-    let (mut sum, mut count) = (0.0, 0usize);
-    for (i, xi) in x.iter().enumerate() {
+    // Each particle's residual in parallel, summed in index order (the same bits on any
+    // number of threads).
+    let residual = |i: usize, xi: &Vector<2>| -> Option<f64> {
         // Normal equations of the weighted fit in (1, dx, dy).
         let mut m = nalgebra::Matrix3::<f64>::zeros();
         let mut rhs = nalgebra::Vector3::<f64>::zeros();
@@ -218,7 +220,7 @@ pub fn noise_about_linear_fit<K: KernelShape>(
             n += 1;
         });
         if n < 5 {
-            continue;
+            return None;
         }
         // Scaled so that the conditioning test does not depend on the units of x.
         let s = nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(
@@ -227,14 +229,21 @@ pub fn noise_about_linear_fit<K: KernelShape>(
             1.0 / radius,
         ));
         let ms = s * m * s;
-        let Some(inv) = ms.try_inverse() else {
-            continue;
-        };
+        let inv = ms.try_inverse()?;
         if ms.norm() * inv.norm() > 1e8 {
-            continue;
+            return None;
         }
         let coef = s * inv * s * rhs;
-        let e = f[i] - coef[0];
+        Some(f[i] - coef[0])
+    };
+    let residuals: Vec<Option<f64>> = x
+        .par_iter()
+        .enumerate()
+        .with_min_len(256)
+        .map(|(i, xi)| residual(i, xi))
+        .collect();
+    let (mut sum, mut count) = (0.0, 0usize);
+    for e in residuals.into_iter().flatten() {
         sum += e * e;
         count += 1;
     }
