@@ -378,26 +378,9 @@ impl<const D: usize> CellList<D> {
         xs: &[Vector<D>],
         radius: f64,
         init: T,
-        mut f: F,
+        f: F,
     ) -> T {
-        debug_assert!(radius <= self.spec.max_radius() * (1.0 + 1e-12));
-        let r2 = radius * radius;
-        let order: &[u32] = if self.direct { &[] } else { &self.order };
-        self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
-            for k in lo..hi {
-                let j = if order.is_empty() {
-                    k
-                } else {
-                    order[k] as usize
-                };
-                let d = xq - xs[j];
-                let d2 = d.norm_squared();
-                if d2 < r2 {
-                    acc = f(acc, j, d, d2.sqrt());
-                }
-            }
-            acc
-        })
+        self.fold_from(xi, xs, radius, 0, init, f)
     }
 
     /// Folds `f` as [`fold_neighbours`](Self::fold_neighbours) over the neighbours `j > i` of
@@ -411,25 +394,39 @@ impl<const D: usize> CellList<D> {
         xs: &[Vector<D>],
         radius: f64,
         init: T,
+        f: F,
+    ) -> T {
+        self.fold_from(&xs[i], xs, radius, i + 1, init, f)
+    }
+
+    /// The fold of [`fold_neighbours`](Self::fold_neighbours) over the neighbours of index
+    /// `j >= first` (a sorted set's runs are cut below it; an unsorted set's indices tested).
+    #[inline(always)]
+    fn fold_from<T, F: FnMut(T, usize, Vector<D>, f64) -> T>(
+        &self,
+        xi: &Vector<D>,
+        xs: &[Vector<D>],
+        radius: f64,
+        first: usize,
+        init: T,
         mut f: F,
     ) -> T {
         debug_assert!(radius <= self.spec.max_radius() * (1.0 + 1e-12));
         let r2 = radius * radius;
-        let xi = &xs[i];
         let order: &[u32] = if self.direct { &[] } else { &self.order };
         // One call site of `f`, so that it inlines into the loop.
         self.fold_runs(xi, init, |mut acc, lo, hi, xq| {
-            let first = if order.is_empty() {
-                lo.max(i + 1).min(hi)
+            let start = if order.is_empty() {
+                lo.max(first).min(hi)
             } else {
                 lo
             };
-            for k in first..hi {
+            for k in start..hi {
                 let j = if order.is_empty() {
                     k
                 } else {
                     let j = order[k] as usize;
-                    if j <= i {
+                    if j < first {
                         continue;
                     }
                     j
