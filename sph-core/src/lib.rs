@@ -5,6 +5,7 @@
 //! | [`kernel`] | smoothing kernels (cubic, quintic, Wendland C2/C4), 1D/2D/3D |
 //! | [`particles`] | structure-of-arrays particle sets and their reordering |
 //! | [`neighbours`] | cell-linked lists, periodic minimum image, Verlet skin, parallel gather |
+//! | [`pairs`] | symmetric pair sweeps: each pair evaluated once for both particles, in parallel and deterministic |
 //! | [`samples`] | small reference scenes for unit tests and benchmarks |
 //! | [`scene`] | scenes: domain, particles, walls, physics switches |
 //! | [`boundary`] | wall particles: Adami pressure extrapolation, no-slip / free-slip |
