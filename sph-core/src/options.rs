@@ -598,7 +598,7 @@ impl OptionMap {
         self.take_real(spec, None)
     }
     /// A real option whose default depends on the scene: `scene_default` (declared with
-    /// [`OptionSpec::scene_default`]).
+    /// [`OptionSpec::real_from_scene`]).
     pub fn real_or(&mut self, spec: &OptionSpec, scene_default: f64) -> Result<f64, SolverError> {
         self.take_real(spec, Some(Value::Real(scene_default)))
     }
