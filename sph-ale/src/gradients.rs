@@ -14,8 +14,7 @@ use sph_core::reconstruction::barth_jespersen;
 use sph_core::riemann::Side;
 use sph_core::terms::free_surface::min_eigenvalue;
 use sph_core::terms::gradient::{
-    guarded_inverse, moment_term, renormalise_vector_with, renormalise_with, scalar_term,
-    vector_term, Mat,
+    guarded_inverse, renormalise_vector_with, renormalise_with, GradientSet, Mat, RawGradients,
 };
 use sph_core::terms::shifting::{anti_clustering_weight, cap_length, near_surface};
 use sph_core::{CellList, Kernel, KernelShape, ParticleSet, Vector};
@@ -110,14 +109,13 @@ pub struct GradientPass<'a, K: KernelShape, const D: usize> {
 }
 
 /// The sums of one particle over its neighbours (and, in the pair sweep, one pair's share of
-/// them for its second particle, its pressure difference as both ends of the range).
+/// them for its second particle, its pressure difference as both ends of the range): the
+/// renormalisation sums of `sph_core::terms::gradient` (the pressure as the scalar, the
+/// velocity as the vector field), and the shifting's weighted concentration gradient.
 #[derive(Clone, Copy)]
 pub struct Sums<const D: usize> {
-    moment: Mat<D>,
-    grad_p: Vector<D>,
-    grad_v: Mat<D>,
+    raw: RawGradients<D>,
     conc: Vector<D>,
-    kernel_grad: Vector<D>,
     /// Smallest and largest `p_j - p_i - rho_i g . (x_j - x_i)` over the neighbours.
     p_range: (f64, f64),
 }
@@ -126,22 +124,28 @@ impl<const D: usize> Sums<D> {
     #[inline(always)]
     fn zero() -> Self {
         Self {
-            moment: Mat::zeros(),
-            grad_p: Vector::zeros(),
-            grad_v: Mat::zeros(),
+            raw: RawGradients::zero(),
             conc: Vector::zeros(),
-            kernel_grad: Vector::zeros(),
             p_range: (0.0, 0.0),
+        }
+    }
+
+    /// The renormalisation sums taken: the pressure gradient with `PRESSURE`, the kernel
+    /// sum (for the surface normal) with `SHIFT`.
+    #[inline(always)]
+    fn set<const PRESSURE: bool, const SHIFT: bool>() -> GradientSet {
+        GradientSet {
+            scalar: PRESSURE,
+            vector: true,
+            kernel: SHIFT,
         }
     }
 
     /// Adds a share (the sums a configuration does not need are left out).
     #[inline(always)]
     fn add<const PRESSURE: bool, const SHIFT: bool>(&mut self, o: &Self) {
-        self.moment += o.moment;
-        self.grad_v += o.grad_v;
+        self.raw.add(&o.raw, Self::set::<PRESSURE, SHIFT>());
         if PRESSURE {
-            self.grad_p += o.grad_p;
             self.p_range = (
                 self.p_range.0.min(o.p_range.0),
                 self.p_range.1.max(o.p_range.1),
@@ -149,8 +153,13 @@ impl<const D: usize> Sums<D> {
         }
         if SHIFT {
             self.conc += o.conc;
-            self.kernel_grad += o.kernel_grad;
         }
+    }
+
+    /// Widens the pressure range by `dp`.
+    #[inline(always)]
+    fn widen(&mut self, dp: f64) {
+        self.p_range = (self.p_range.0.min(dp), self.p_range.1.max(dp));
     }
 }
 
@@ -219,12 +228,12 @@ impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
                 return;
             }
             let s = self.wall_sums::<PRESSURE, SHIFT>(sums[i], xi, vi, pi, rho_g);
-            let inverse = guarded_inverse(&s.moment, LAMBDA_GUARD);
+            let inverse = guarded_inverse(&s.raw.moment, LAMBDA_GUARD);
             if self.gradients {
                 if PRESSURE {
-                    node.grad_p = renormalise_with(inverse, s.grad_p);
+                    node.grad_p = renormalise_with(inverse, s.raw.scalar);
                 }
-                node.grad_v = renormalise_vector_with(inverse, s.grad_v);
+                node.grad_v = renormalise_vector_with(inverse, s.raw.vector);
                 if self.bounded {
                     self.bound(node, &s, rho_g, support);
                 }
@@ -235,69 +244,38 @@ impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
         });
     }
 
-    /// One neighbour's terms in particle `i`'s sums, for a neighbour of volume `vol`,
-    /// pressure `p` and velocity `v` at `d = x_i - x_j` (`w`, `fr`: the kernel and `F_ij`).
-    #[inline(always)]
-    #[allow(clippy::too_many_arguments)]
-    fn term<const PRESSURE: bool, const SHIFT: bool>(
-        &self,
-        mut s: Sums<D>,
-        (w, fr): (f64, f64),
-        vol: f64,
-        (p_i, p): (f64, f64),
-        v_ij: &Vector<D>,
-        rho_g: &Vector<D>,
-        d: &Vector<D>,
-    ) -> Sums<D> {
-        let grad = d * fr;
-        s.moment -= moment_term(&grad, vol, d);
-        s.grad_v += vector_term(&grad, vol, &(-v_ij));
-        if PRESSURE {
-            let dp = p - p_i + rho_g.dot(d);
-            s.grad_p += scalar_term(&grad, vol, p - p_i);
-            s.p_range = (s.p_range.0.min(dp), s.p_range.1.max(dp));
-        }
-        if SHIFT {
-            s.conc += grad * (vol * anti_clustering_weight(w * self.inv_w_dx));
-            s.kernel_grad += grad * vol;
-        }
-        s
-    }
-
     /// One fluid pair `i < j` (`d = x_i - x_j`): `i`'s sums with the pair added, and `j`'s
-    /// share, the same terms seen from `j` (`d`, `grad W` and the differences turned).
+    /// share (the renormalisation sums' factors evaluated once, `RawGradients::add_pair`).
     #[inline(always)]
     fn fluid_pair<const PRESSURE: bool, const SHIFT: bool>(
         &self,
-        s: Sums<D>,
+        mut s: Sums<D>,
         i: usize,
         j: usize,
         d: Vector<D>,
         r: f64,
     ) -> (Sums<D>, Sums<D>) {
         let f = self.fluid;
-        let kernel = self.kernel.w_and_f_ij(r);
-        let v_ij = f.v[i] - f.v[j];
-        let (p_i, p_j) = (f.p[i], f.p[j]);
-        let mine = self.term::<PRESSURE, SHIFT>(
-            s,
-            kernel,
-            f.vol[j],
-            (p_i, p_j),
-            &v_ij,
-            &(self.gravity * f.rho[i]),
-            &d,
-        );
-        let share = self.term::<PRESSURE, SHIFT>(
-            Sums::zero(),
-            kernel,
-            f.vol[i],
-            (p_j, p_i),
-            &(-v_ij),
-            &(self.gravity * f.rho[j]),
-            &(-d),
-        );
-        (mine, share)
+        let (w, fr) = self.kernel.w_and_f_ij(r);
+        let grad = d * fr;
+        let (vol_i, vol_j) = (f.vol[i], f.vol[j]);
+        let dp = f.p[j] - f.p[i];
+        let set = Sums::<D>::set::<PRESSURE, SHIFT>();
+        let mut share = Sums::zero();
+        share.raw = s
+            .raw
+            .add_pair(set, &grad, &d, vol_i, vol_j, dp, &(f.v[j] - f.v[i]));
+        if PRESSURE {
+            // About each particle's own hydrostatic profile.
+            s.widen(dp + (self.gravity * f.rho[i]).dot(&d));
+            share.widen(-dp - (self.gravity * f.rho[j]).dot(&d));
+        }
+        if SHIFT {
+            let weighted = grad * anti_clustering_weight(w * self.inv_w_dx);
+            s.conc += weighted * vol_j;
+            share.conc = -(weighted * vol_i);
+        }
+        (s, share)
     }
 
     /// Particle `i`'s sums `s` over its fluid neighbours with its wall neighbours added.
@@ -315,11 +293,21 @@ impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
         }
         let support = self.kernel.support();
         let (wx, wvol, ws) = (&self.walls.x, &self.walls.vol, self.wall_state);
+        let set = Sums::<D>::set::<PRESSURE, SHIFT>();
         self.wall_list
-            .fold_neighbours(&xi, wx, support, s, |s, k, d, r| {
-                let kernel = self.kernel.w_and_f_ij(r);
-                let v_ij = vi - ws[k].v_visc;
-                self.term::<PRESSURE, SHIFT>(s, kernel, wvol[k], (pi, ws[k].p), &v_ij, &rho_g, &d)
+            .fold_neighbours(&xi, wx, support, s, |mut s, k, d, r| {
+                let (w, fr) = self.kernel.w_and_f_ij(r);
+                let grad = d * fr;
+                let (vol, p) = (wvol[k], ws[k].p);
+                s.raw
+                    .add_neighbour(set, &grad, &d, vol, p - pi, &(ws[k].v_visc - vi));
+                if PRESSURE {
+                    s.widen(p - pi + rho_g.dot(&d));
+                }
+                if SHIFT {
+                    s.conc += grad * (vol * anti_clustering_weight(w * self.inv_w_dx));
+                }
+                s
             })
     }
 
@@ -340,9 +328,9 @@ impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
     fn shift(&self, s: &Sums<D>, inverse: Option<Mat<D>>) -> Vector<D> {
         let mut shift = -s.conc * self.shift_scale;
         if self.free_surface {
-            let lambda = min_eigenvalue(&s.moment);
+            let lambda = min_eigenvalue(&s.raw.moment);
             shift = near_surface(shift, lambda, false, || {
-                -renormalise_with(inverse, s.kernel_grad)
+                -renormalise_with(inverse, s.raw.kernel)
             });
         }
         cap_length(shift, self.max_shift_speed)

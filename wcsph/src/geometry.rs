@@ -12,7 +12,7 @@ use sph_core::neighbours::par_gather;
 use sph_core::pairs::PairShares;
 use sph_core::terms::free_surface::{min_eigenvalue, LAMBDA_NEAR};
 use sph_core::terms::gradient::{
-    moment_term, renormalise_vector_with, renormalise_with, scalar_term, vector_term, Mat,
+    renormalise_vector_with, renormalise_with, GradientSet, Mat, RawGradients,
 };
 use sph_core::{KernelShape, Vector};
 
@@ -43,41 +43,11 @@ impl<const D: usize> Default for Geometry<D> {
     }
 }
 
-/// The raw sums of one particle (and one pair's share of them for its second particle):
-/// moment matrix, density gradient, kernel-gradient sum, velocity gradient.
-#[derive(Clone, Copy)]
-pub(crate) struct GeometrySums<const D: usize> {
-    moment: Mat<D>,
-    grad_rho: Vector<D>,
-    grad_w: Vector<D>,
-    grad_v: Mat<D>,
-}
-
-impl<const D: usize> GeometrySums<D> {
-    #[inline(always)]
-    fn zero() -> Self {
-        Self {
-            moment: Mat::zeros(),
-            grad_rho: Vector::zeros(),
-            grad_w: Vector::zeros(),
-            grad_v: Mat::zeros(),
-        }
-    }
-
-    #[inline(always)]
-    fn add(&mut self, o: Self) {
-        self.moment += o.moment;
-        self.grad_rho += o.grad_rho;
-        self.grad_w += o.grad_w;
-        self.grad_v += o.grad_v;
-    }
-}
-
 /// The geometry pass's buffers, kept between evaluations.
 #[derive(Default)]
 pub(crate) struct GeometryScratch<const D: usize> {
-    sums: Vec<GeometrySums<D>>,
-    shares: PairShares<GeometrySums<D>>,
+    sums: Vec<RawGradients<D>>,
+    shares: PairShares<RawGradients<D>>,
 }
 
 impl<K: KernelShape, const D: usize> Wcsph<K, D> {
@@ -113,59 +83,48 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         // The moment over the walls too: for the surface indicator and the divergence
         // correction (the density and velocity gradients take the fluid's).
         let need_m_all = free_surface || div_correction;
-        // Each term is symmetric or antisymmetric in the pair and differs between its two
-        // particles only by the neighbour's volume: `x_ij`, `grad W_ij`, `f_j - f_i` all
-        // turn sign.
-        let fluid_pair = |s: GeometrySums<D>, i: usize, j: usize, d: Vector<D>, r: f64| {
+        // The fluid sums: the moment, the density gradient, the kernel sum of the surface
+        // normal, the velocity gradient; the walls' take the moment and the kernel sum.
+        let set = GradientSet {
+            scalar: need_grad_rho,
+            vector: need_grad_v,
+            kernel: free_surface,
+        };
+        let wall_set = GradientSet {
+            scalar: false,
+            vector: false,
+            kernel: free_surface,
+        };
+        let fluid_pair = |mut s: RawGradients<D>, i: usize, j: usize, d: Vector<D>, r: f64| {
             let grad = d * k.f_ij(r);
             let (p, q) = (&ps[i], &ps[j]);
-            let (mut mine, mut share) = (s, GeometrySums::zero());
-            let moment = moment_term(&grad, 1.0, &d);
-            mine.moment -= moment * q.vol;
-            share.moment = -(moment * p.vol);
-            if need_grad_rho {
-                let g = scalar_term(&grad, 1.0, q.rho - p.rho);
-                mine.grad_rho += g * q.vol;
-                share.grad_rho = g * p.vol;
-            }
-            if free_surface {
-                mine.grad_w += grad * q.vol;
-                share.grad_w = -(grad * p.vol);
-            }
-            if need_grad_v {
-                let g = vector_term(&grad, 1.0, &(q.v - p.v));
-                mine.grad_v += g * q.vol;
-                share.grad_v = g * p.vol;
-            }
-            (mine, share)
+            let share = s.add_pair(set, &grad, &d, p.vol, q.vol, q.rho - p.rho, &(q.v - p.v));
+            (s, share)
         };
         let scratch = &mut self.geometry_scratch;
         scratch.sums.clear();
-        scratch.sums.resize(f.len(), GeometrySums::zero());
+        scratch.sums.resize(f.len(), RawGradients::zero());
         fl.par_pair_sweep(
             &f.x,
             support,
             &mut scratch.sums,
             &mut scratch.shares,
             fluid_pair,
-            GeometrySums::add,
+            |o, share| o.add(&share, set),
         );
         let sums = &scratch.sums;
         par_gather(&mut self.geometry, |i, out| {
             let xi = f.x[i];
             let fluid = sums[i];
-            let (m_f, g, c, gv) = (fluid.moment, fluid.grad_rho, fluid.grad_w, fluid.grad_v);
+            let (m_f, g, c, gv) = (fluid.moment, fluid.scalar, fluid.kernel, fluid.vector);
             let (m_all, c) = if has_walls && need_m_all {
-                // (moment matrix, kernel-gradient sum)
-                let zero = (Mat::<D>::zeros(), Vector::<D>::zeros());
-                let (mw, cw) = wl.fold_neighbours(&xi, &w.x, support, zero, |(m, c), j, d, r| {
+                let zero = RawGradients::zero();
+                let walls = wl.fold_neighbours(&xi, &w.x, support, zero, |mut s, j, d, r| {
                     let grad = d * k.f_ij(r);
-                    let vol = w.vol[j];
-                    let m = m - moment_term(&grad, vol, &d);
-                    let c = if free_surface { c + grad * vol } else { c };
-                    (m, c)
+                    s.add_neighbour(wall_set, &grad, &d, w.vol[j], 0.0, &Vector::zeros());
+                    s
                 });
-                (m_f + mw, c + cw)
+                (m_f + walls.moment, c + walls.kernel)
             } else {
                 (m_f, c)
             };

@@ -7,7 +7,9 @@
 //! cut (free surface, a wall left out). Walls take part with their own field values.
 //!
 //! The per-pair terms ([`moment_term`], [`scalar_term`], [`vector_term`]) are what a fused
-//! sweep calls; [`scalar_gradient`] and [`vector_gradient`] are the whole passes.
+//! sweep calls; [`RawGradients`] holds the sums of one particle and adds a neighbour's
+//! terms, or a pair's for both of its particles (`sph_core::pairs`); [`scalar_gradient`] and
+//! [`vector_gradient`] are the whole passes.
 
 use crate::kernel::{Kernel, KernelShape};
 use crate::neighbours::{par_gather, CellList};
@@ -33,6 +35,123 @@ pub fn scalar_term<const D: usize>(grad_w: &Vector<D>, vol: f64, df: f64) -> Vec
 #[inline(always)]
 pub fn vector_term<const D: usize>(grad_w: &Vector<D>, vol: f64, dv: &Vector<D>) -> Mat<D> {
     (dv * vol) * grad_w.transpose()
+}
+
+/// Which of the sums of [`RawGradients`] beside the moment matrix a pass takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GradientSet {
+    /// The raw gradient of a scalar field.
+    pub scalar: bool,
+    /// The raw gradient of a vector field.
+    pub vector: bool,
+    /// The kernel-gradient sum `sum_j V_j grad W_ij` (a free-surface normal, Marrone et al.
+    /// 2010).
+    pub kernel: bool,
+}
+
+/// The raw sums of one particle from which its renormalised gradients follow: the moment
+/// matrix, the scalar and vector gradients and the kernel-gradient sum (those a
+/// [`GradientSet`] leaves out stay zero).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RawGradients<const D: usize> {
+    /// `M_i = -sum_j V_j grad W_ij (x_i - x_j)^T`.
+    pub moment: Mat<D>,
+    /// `sum_j V_j (f_j - f_i) grad W_ij`.
+    pub scalar: Vector<D>,
+    /// `sum_j V_j (v_j - v_i) grad W_ij^T`.
+    pub vector: Mat<D>,
+    /// `sum_j V_j grad W_ij`.
+    pub kernel: Vector<D>,
+}
+
+impl<const D: usize> RawGradients<D> {
+    /// All sums zero.
+    #[inline(always)]
+    pub fn zero() -> Self {
+        Self {
+            moment: Mat::zeros(),
+            scalar: Vector::zeros(),
+            vector: Mat::zeros(),
+            kernel: Vector::zeros(),
+        }
+    }
+
+    /// Adds another particle's sums, or a pair's share (the sums of `set`).
+    #[inline(always)]
+    pub fn add(&mut self, o: &Self, set: GradientSet) {
+        self.moment += o.moment;
+        if set.scalar {
+            self.scalar += o.scalar;
+        }
+        if set.vector {
+            self.vector += o.vector;
+        }
+        if set.kernel {
+            self.kernel += o.kernel;
+        }
+    }
+
+    /// Adds neighbour `j`'s terms (a wall particle, a one-sided sweep): `grad = grad W_ij`,
+    /// `d = x_i - x_j`, its volume `vol`, `df = f_j - f_i`, `dv = v_j - v_i`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_neighbour(
+        &mut self,
+        set: GradientSet,
+        grad: &Vector<D>,
+        d: &Vector<D>,
+        vol: f64,
+        df: f64,
+        dv: &Vector<D>,
+    ) {
+        self.moment -= moment_term(grad, vol, d);
+        if set.scalar {
+            self.scalar += scalar_term(grad, vol, df);
+        }
+        if set.vector {
+            self.vector += vector_term(grad, vol, dv);
+        }
+        if set.kernel {
+            self.kernel += grad * vol;
+        }
+    }
+
+    /// Adds the terms of pair `i < j` to `i`'s sums (`self`) and returns `j`'s share, each
+    /// factor evaluated once: seen from `j`, `x_ij`, `grad W_ij`, `f_j - f_i` and `v_j - v_i`
+    /// all turn sign, so the two differ only by the neighbour's volume (`vol_j` for `i`,
+    /// `vol_i` for `j`) and, in the kernel sum, the sign.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_pair(
+        &mut self,
+        set: GradientSet,
+        grad: &Vector<D>,
+        d: &Vector<D>,
+        vol_i: f64,
+        vol_j: f64,
+        df: f64,
+        dv: &Vector<D>,
+    ) -> Self {
+        let mut share = Self::zero();
+        let moment = moment_term(grad, 1.0, d);
+        self.moment -= moment * vol_j;
+        share.moment = -(moment * vol_i);
+        if set.scalar {
+            let g = scalar_term(grad, 1.0, df);
+            self.scalar += g * vol_j;
+            share.scalar = g * vol_i;
+        }
+        if set.vector {
+            let g = vector_term(grad, 1.0, dv);
+            self.vector += g * vol_j;
+            share.vector = g * vol_i;
+        }
+        if set.kernel {
+            self.kernel += grad * vol_j;
+            share.kernel = -(grad * vol_i);
+        }
+        share
+    }
 }
 
 /// `M^{-1} g`, or `g` itself where `M` is singular.
@@ -189,6 +308,67 @@ mod tests {
     use crate::geometry::lattice_box;
     use crate::kernel::{CubicSpline, QuinticSpline, WendlandC2, WendlandC4};
     use crate::neighbours::GridSpec;
+
+    /// A pair's terms for both particles equal each particle's own neighbour terms: the
+    /// moment, the kernel sum and the gradients of a linear scalar and vector field.
+    #[test]
+    fn a_pair_adds_for_both_particles_what_each_adds_alone() {
+        let kernel = Kernel::<WendlandC2, 2>::new(0.13);
+        let all = GradientSet {
+            scalar: true,
+            vector: true,
+            kernel: true,
+        };
+        let f = |x: &Vector<2>| 0.3 + 2.0 * x[0] - 0.7 * x[1];
+        let v = |x: &Vector<2>| Vector::<2>::new(x[1] - 0.2 * x[0], 1.5 * x[0]);
+        let (xi, xj) = (Vector::<2>::new(0.31, 0.47), Vector::<2>::new(0.38, 0.41));
+        let (vol_i, vol_j) = (0.011, 0.0093);
+        let d = xi - xj;
+        let grad = d * kernel.f_ij(d.norm());
+        let mut i_pair = RawGradients::zero();
+        let j_pair = i_pair.add_pair(
+            all,
+            &grad,
+            &d,
+            vol_i,
+            vol_j,
+            f(&xj) - f(&xi),
+            &(v(&xj) - v(&xi)),
+        );
+        let mut i_alone = RawGradients::zero();
+        i_alone.add_neighbour(all, &grad, &d, vol_j, f(&xj) - f(&xi), &(v(&xj) - v(&xi)));
+        let mut j_alone = RawGradients::zero();
+        j_alone.add_neighbour(
+            all,
+            &(-grad),
+            &(-d),
+            vol_i,
+            f(&xi) - f(&xj),
+            &(v(&xi) - v(&xj)),
+        );
+        for (a, b) in [(i_pair, i_alone), (j_pair, j_alone)] {
+            let scale = a.moment.norm() + a.scalar.norm() + a.vector.norm() + a.kernel.norm();
+            assert!(scale > 0.0);
+            let err = (a.moment - b.moment).norm()
+                + (a.scalar - b.scalar).norm()
+                + (a.vector - b.vector).norm()
+                + (a.kernel - b.kernel).norm();
+            assert!(err <= 1e-15 * scale, "{err} against {scale}");
+        }
+        // A set leaves the other sums at zero, in the pair and in its share.
+        let moment_only = GradientSet {
+            scalar: false,
+            vector: false,
+            kernel: false,
+        };
+        let mut m = RawGradients::zero();
+        let share = m.add_pair(moment_only, &grad, &d, vol_i, vol_j, 1.0, &d);
+        for r in [m, share] {
+            assert_eq!(r.scalar, Vector::<2>::zeros());
+            assert_eq!(r.vector, Mat::<2>::zeros());
+            assert_eq!(r.kernel, Vector::<2>::zeros());
+        }
+    }
 
     /// Fluid in `[0, 1]^D` above (axis D-1) a wall block three supports thick, on a lattice
     /// of `n` points a side; the fields are given on both.
