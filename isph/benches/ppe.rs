@@ -69,6 +69,7 @@ fn build(s: &Setup) -> Ppe {
         eta2: 1e-4 * h * h,
         fluid_x: &s.x,
         fluid_vol: &s.vol,
+        fluid_id: &[],
         fluid_list: &s.list,
         role: &s.role,
         source: &s.source,

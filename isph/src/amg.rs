@@ -423,65 +423,91 @@ struct Smoother {
 
 impl Smoother {
     fn new(a: &View<'_>) -> Self {
+        let mut s = Self::default();
+        s.rebuild(a);
+        s
+    }
+
+    /// Lays out `a` anew, in the buffers of the last layout. Each row keeps its place and
+    /// its length: only its entries are reordered (each part in the order of `a`), so the
+    /// rows are written in parallel, in place.
+    fn rebuild(&mut self, a: &View<'_>) {
         let n = a.n_rows();
-        let chunk = |c: usize| {
-            let rows = c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(n);
-            let len = a.row_ptr[rows.end] - a.row_ptr[rows.start];
-            let (mut col, mut val) = (Vec::with_capacity(len), Vec::with_capacity(len));
-            let mut ends = Vec::with_capacity(3 * rows.len());
-            for i in rows {
+        let nnz = a.nnz();
+        let base = a.row_ptr[0];
+        self.row_ptr.clear();
+        self.row_ptr.extend(a.row_ptr.iter().map(|&p| p - base));
+        self.lower_end.resize(n, 0);
+        self.inner_end.resize(n, 0);
+        self.col.resize(nnz, 0);
+        self.val.resize(nnz, 0.0);
+        self.diag.clear();
+        self.diag.extend_from_slice(a.diag);
+        self.inv_d.clear();
+        self.inv_d
+            .extend(a.diag.iter().map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 }));
+        // Disjoint pieces of the outputs, one for each chunk of rows.
+        let mut pieces = Vec::with_capacity(n.div_ceil(ROW_CHUNK));
+        let (mut col, mut val) = (&mut self.col[..], &mut self.val[..]);
+        let mut ends = self
+            .lower_end
+            .chunks_mut(ROW_CHUNK)
+            .zip(self.inner_end.chunks_mut(ROW_CHUNK));
+        for start in (0..n).step_by(ROW_CHUNK) {
+            let end = (start + ROW_CHUNK).min(n);
+            let len = self.row_ptr[end] - self.row_ptr[start];
+            let (c, c_rest) = std::mem::take(&mut col).split_at_mut(len);
+            let (v, v_rest) = std::mem::take(&mut val).split_at_mut(len);
+            (col, val) = (c_rest, v_rest);
+            let (lower, inner) = ends.next().expect("one chunk of ends a chunk of rows");
+            pieces.push((start, c, v, lower, inner));
+        }
+        let row_ptr = &self.row_ptr;
+        let lay_out = |(start, col, val, lower, inner): (
+            usize,
+            &mut [usize],
+            &mut [f64],
+            &mut [usize],
+            &mut [usize],
+        )| {
+            let offset = row_ptr[start];
+            for (r, (le, ie)) in lower.iter_mut().zip(inner.iter_mut()).enumerate() {
+                let i = start + r;
                 let lo = i / GS_BLOCK * GS_BLOCK;
                 let hi = (lo + GS_BLOCK).min(n);
-                let (c, v) = a.row(i);
-                for part in 0..3 {
-                    for (&j, &v) in c.iter().zip(v) {
-                        let p = if j < lo || j >= hi {
-                            2
-                        } else if j <= i {
-                            0
-                        } else {
-                            1
-                        };
-                        if p == part {
-                            col.push(j);
-                            val.push(v);
-                        }
+                let part = |j: usize| {
+                    if j < lo || j >= hi {
+                        2
+                    } else if j <= i {
+                        0
+                    } else {
+                        1
                     }
-                    ends.push(col.len());
+                };
+                let (c, v) = a.row(i);
+                let (mut n0, mut n1) = (0, 0);
+                for &j in c {
+                    match part(j) {
+                        0 => n0 += 1,
+                        1 => n1 += 1,
+                        _ => {}
+                    }
+                }
+                let first = row_ptr[i];
+                let mut next = [first, first + n0, first + n0 + n1];
+                (*le, *ie) = (next[1], next[2]);
+                for (&j, &v) in c.iter().zip(v) {
+                    let k = &mut next[part(j)];
+                    col[*k - offset] = j;
+                    val[*k - offset] = v;
+                    *k += 1;
                 }
             }
-            (ends, col, val)
         };
-        let n_chunks = n.div_ceil(ROW_CHUNK);
-        let parts: Vec<(Vec<usize>, Vec<usize>, Vec<f64>)> = if n_chunks > 1 {
-            (0..n_chunks).into_par_iter().map(chunk).collect()
+        if pieces.len() > 1 {
+            pieces.into_par_iter().for_each(lay_out);
         } else {
-            (0..n_chunks).map(chunk).collect()
-        };
-        let mut row_ptr = Vec::with_capacity(n + 1);
-        let mut lower_end = Vec::with_capacity(n);
-        let mut inner_end = Vec::with_capacity(n);
-        let mut col = Vec::with_capacity(a.nnz());
-        let mut val = Vec::with_capacity(a.nnz());
-        row_ptr.push(0);
-        for (ends, c, v) in parts {
-            let base = col.len();
-            for e in ends.chunks(3) {
-                lower_end.push(base + e[0]);
-                inner_end.push(base + e[1]);
-                row_ptr.push(base + e[2]);
-            }
-            col.extend_from_slice(&c);
-            val.extend_from_slice(&v);
-        }
-        Self {
-            row_ptr,
-            lower_end,
-            inner_end,
-            col,
-            val,
-            diag: a.diag.to_vec(),
-            inv_d: inverse_diagonal(a.diag),
+            pieces.into_iter().for_each(lay_out);
         }
     }
 
@@ -670,12 +696,6 @@ impl AmgShape {
     }
 }
 
-fn inverse_diagonal(d: &[f64]) -> Vec<f64> {
-    d.iter()
-        .map(|&d| if d > 0.0 { 1.0 / d } else { 0.0 })
-        .collect()
-}
-
 impl Amg {
     /// The hierarchy of `a` (symmetric, positive definite or semidefinite).
     pub fn setup(a: &SparseSystem) -> Self {
@@ -716,6 +736,50 @@ impl Amg {
             coarse,
             fine: (a.n(), a.nnz()),
         }
+    }
+
+    /// Carries the hierarchy over to `a`, a matrix of the same unknowns as the last one
+    /// (reordered, some added or gone, the values moved on): the finest smoother is built from
+    /// `a`, the rows of the finest prolongator follow their unknowns (`old_row[i]`: the row
+    /// of `a`'s unknown `i` in the last matrix; `None`: new, left out of the coarse
+    /// correction), and the coarser levels stay as they are. The cycle stays a symmetric
+    /// positive definite operator (smoothing is still on `a`, the coarse correction
+    /// `P C P^T` with `C` positive semidefinite); it approximates `a^-1` less well as `a`
+    /// moves away from the matrix of the full setup. False (nothing changed) when the
+    /// hierarchy has no level above the coarsest: its direct solve is of the old matrix.
+    pub fn reuse(&mut self, a: &SparseSystem, old_row: &[Option<u32>]) -> bool {
+        assert_eq!(
+            old_row.len(),
+            a.n(),
+            "one old row for each row of the matrix"
+        );
+        let Some(level) = self.levels.first_mut() else {
+            return false;
+        };
+        let old_p = &level.p;
+        let mut p = Csr {
+            n_cols: old_p.n_cols,
+            row_ptr: Vec::with_capacity(a.n() + 1),
+            col: Vec::with_capacity(old_p.nnz()),
+            val: Vec::with_capacity(old_p.nnz()),
+            diag: Vec::new(),
+        };
+        p.row_ptr.push(0);
+        for o in old_row {
+            if let Some(o) = o {
+                let (c, v) = old_p.view().row(*o as usize);
+                p.col.extend_from_slice(c);
+                p.val.extend_from_slice(v);
+            }
+            p.row_ptr.push(p.col.len());
+        }
+        level.r = p.view().transpose();
+        level.p = p;
+        level.smoother.rebuild(&View::of(a));
+        level.res.resize(a.n(), 0.0);
+        level.old.resize(a.n(), 0.0);
+        self.fine = (a.n(), a.nnz());
+        true
     }
 
     /// Rows and entries of each level.
@@ -906,6 +970,133 @@ mod tests {
             let lin: Vec<f64> = bu.iter().zip(&bv).map(|(p, q)| p + 2.0 * q).collect();
             assert!(max_diff(&bw, &lin) <= 1e-12 * max_abs(&lin));
         }
+    }
+
+    /// `a` with its unknowns reordered (new unknown `i` is old `order[i]`) and each value
+    /// `a_ij` scaled by `1 + eps c_ij` (`c` symmetric in the old indices, so the matrix stays
+    /// symmetric; the diagonal rebuilt to keep each row's sum), its rows named by their old
+    /// index.
+    fn reordered(a: &SparseSystem, order: &[usize], eps: f64) -> SparseSystem {
+        let n = a.n();
+        let mut new_of = vec![0; n];
+        for (i, &o) in order.iter().enumerate() {
+            new_of[o] = i;
+        }
+        let c = |p: usize, q: usize| ((p.min(q) * 13 + p.max(q) * 5) % 17) as f64 / 16.0;
+        let rows: Vec<Vec<(usize, f64)>> = order
+            .iter()
+            .map(|&o| {
+                let (cols, vals) = View::of(a).row(o);
+                let (mut e, mut off, mut sum) = (vec![(new_of[o], 0.0)], 0.0, 0.0);
+                for (&j, &v) in cols.iter().zip(vals) {
+                    sum += v;
+                    if j != o {
+                        let w = v * (1.0 + eps * c(o, j));
+                        off += w;
+                        e.push((new_of[j], w));
+                    }
+                }
+                // The old row sum (Dirichlet part) kept, the off-diagonals scaled.
+                e[0].1 = sum - off;
+                e
+            })
+            .collect();
+        SparseSystem::from_rows(&rows).with_row_keys(order.iter().map(|&o| o as u32).collect())
+    }
+
+    #[test]
+    fn a_carried_hierarchy_follows_its_unknowns_and_stays_positive_definite() {
+        use crate::linear::LinearSolver;
+        let a = poisson_2d(60, false);
+        let n = a.n();
+        let keyed = a.clone().with_row_keys((0..n as u32).collect());
+        // Every unknown moved, locally as cell-sorted particles move (neighbours swapped, all
+        // shifted by five), and the values changed by up to 5 %.
+        let order: Vec<usize> = (0..n).map(|i| ((i ^ 1) + 5) % n).collect();
+        let moved = reordered(&a, &order, 0.05);
+        assert!(moved.asymmetry() < 1e-14, "{}", moved.asymmetry());
+        let b = rhs(n);
+        let mut exact = vec![0.0; n];
+        SolverChoice::Cholesky
+            .build(1e-12, 1)
+            .solve(&moved, &b, &mut exact)
+            .unwrap();
+        let tol = 1e-10;
+        let mut solver = crate::linear::AmgCg::new(tol, 500);
+        let mut x = vec![0.0; n];
+        let first = solver.solve(&keyed, &b, &mut x).unwrap();
+        assert!(!first.reused_setup);
+        let mut x = vec![0.0; n];
+        let carried = solver.solve(&moved, &b, &mut x).unwrap();
+        assert!(carried.reused_setup, "{carried:?}");
+        assert_eq!(solver.precond.setups(), (1, 1));
+        let diff = max_diff(&x, &exact) / max_abs(&exact);
+        // The same hierarchy with the rows not followed (named as if nothing moved).
+        let mut blind = crate::linear::AmgCg::new(tol, 500);
+        blind.solve(&keyed, &b, &mut vec![0.0; n]).unwrap();
+        let misnamed = moved.clone().with_row_keys((0..n as u32).collect());
+        let lost = blind.solve(&misnamed, &b, &mut vec![0.0; n]).unwrap();
+        println!(
+            "first solve {} iterations, carried over {} (rows followed) and {} (not),              |x - x_chol| / |x| {diff:.2e}",
+            first.iterations, carried.iterations, lost.iterations
+        );
+        assert!(carried.residual <= tol && diff < 1e-6, "{carried:?} {diff}");
+        assert!(
+            carried.iterations <= first.iterations + 4,
+            "{carried:?} {first:?}"
+        );
+        assert!(
+            lost.iterations > 2 * carried.iterations,
+            "{lost:?} {carried:?}"
+        );
+        // The carried cycle is a symmetric positive definite operator of the new matrix.
+        let mut amg = Amg::setup(&a);
+        let old_row: Vec<Option<u32>> = order.iter().map(|&o| Some(o as u32)).collect();
+        assert!(amg.reuse(&moved, &old_row));
+        let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).sin()).collect();
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 1.93).cos() + 0.1).collect();
+        let (mut bu, mut bv) = (vec![0.0; n], vec![0.0; n]);
+        amg.apply(&moved, &u, &mut bu);
+        amg.apply(&moved, &v, &mut bv);
+        let d = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(x, y)| x * y).sum::<f64>();
+        let scale = d(&u, &u).sqrt() * d(&bv, &bv).sqrt();
+        assert!((d(&u, &bv) - d(&v, &bu)).abs() <= 1e-12 * scale);
+        assert!(d(&u, &bu) > 0.0 && d(&v, &bv) > 0.0);
+    }
+
+    #[test]
+    fn the_hierarchy_is_built_anew_when_carrying_it_stops_paying() {
+        use crate::linear::{AmgPreconditioner, Preconditioner, REUSE_MATCHED, REUSE_RATE};
+        let a = poisson_2d(40, false);
+        let n = a.n();
+        let keyed = a.clone().with_row_keys((0..n as u32).collect());
+        let mut p = AmgPreconditioner::default();
+        // Unnamed rows: built each time.
+        assert!(!p.setup(&a).unwrap());
+        p.solved(10, 1e-8);
+        assert!(!p.setup(&a).unwrap());
+        assert_eq!(p.setups(), (2, 0));
+        // Named rows: carried while the convergence rate holds.
+        assert!(!p.setup(&keyed).unwrap());
+        let base = 1e-8f64;
+        p.solved(10, base);
+        assert!(p.setup(&keyed).unwrap());
+        p.solved(10, base.powf(REUSE_RATE * 1.01));
+        assert!(p.setup(&keyed).unwrap());
+        // Slower than REUSE_RATE of the first solve after the build: built anew.
+        p.solved(10, base.powf(REUSE_RATE * 0.99));
+        assert!(!p.setup(&keyed).unwrap());
+        assert_eq!(p.setups(), (4, 2));
+        // Too few rows found in the last system: built anew.
+        p.solved(10, base);
+        let unmatched = ((1.0 - REUSE_MATCHED) * n as f64).ceil() as u32 + 1;
+        let renamed = a.clone().with_row_keys(
+            (0..n as u32)
+                .map(|k| if k < unmatched { k + n as u32 } else { k })
+                .collect(),
+        );
+        assert!(!p.setup(&renamed).unwrap());
+        assert_eq!(p.setups(), (5, 2));
     }
 
     #[test]

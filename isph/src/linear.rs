@@ -30,9 +30,128 @@ pub struct SparseSystem {
     pub val: Vec<f64>,
     /// The diagonal.
     pub diag: Vec<f64>,
+    /// What each row's unknown is, as a key that names the same unknown in the next step's
+    /// system (a particle's id), so that a solver may carry what it learnt from one system
+    /// to the next ([`AmgPreconditioner`]); empty: rows not named. Keys are distinct and
+    /// small (below a few times the number of rows: a solver may keep a table of them).
+    pub row_key: Vec<u32>,
+}
+
+/// Consecutive rows of a [`SparseSystem`] and their right-hand sides, written by one task of
+/// a parallel assembly ([`SparseSystem::from_blocks`]): no allocation per row.
+#[derive(Clone, Debug, Default)]
+pub struct RowBlock {
+    row: usize,
+    ends: Vec<usize>,
+    col: Vec<usize>,
+    val: Vec<f64>,
+    diag: Vec<f64>,
+    rhs: Vec<f64>,
+}
+
+impl RowBlock {
+    /// Opens row `row` (its index in the whole system).
+    #[inline]
+    pub fn start_row(&mut self, row: usize) {
+        self.row = row;
+    }
+
+    /// Adds entry `(col, val)` to the open row (no column twice in a row).
+    #[inline(always)]
+    pub fn push(&mut self, col: usize, val: f64) {
+        self.col.push(col);
+        self.val.push(val);
+    }
+
+    /// Sets the value of the open row's `k`-th entry.
+    #[inline]
+    pub fn set(&mut self, k: usize, val: f64) {
+        let start = self.ends.last().copied().unwrap_or(0);
+        self.val[start + k] = val;
+    }
+
+    /// Closes the open row with right-hand side `b`, taking its diagonal from its entries.
+    pub fn end_row(&mut self, b: f64) {
+        let start = self.ends.last().copied().unwrap_or(0);
+        let row = self.row;
+        let d = (start..self.col.len())
+            .filter(|&k| self.col[k] == row)
+            .map(|k| self.val[k])
+            .sum();
+        self.diag.push(d);
+        self.rhs.push(b);
+        self.ends.push(self.col.len());
+    }
 }
 
 impl SparseSystem {
+    /// The system of the rows of `blocks`, in order, and its right-hand side; the blocks are
+    /// joined in parallel.
+    pub fn from_blocks(blocks: &[RowBlock]) -> (Self, Vec<f64>) {
+        let n: usize = blocks.iter().map(|b| b.ends.len()).sum();
+        let nnz: usize = blocks.iter().map(|b| b.col.len()).sum();
+        let mut row_ptr = vec![0usize; n + 1];
+        let mut col = vec![0usize; nnz];
+        let mut val = vec![0.0; nnz];
+        let mut diag = vec![0.0; n];
+        let mut rhs = vec![0.0; n];
+        // Each block's pieces of the outputs.
+        struct Piece<'a> {
+            blk: &'a RowBlock,
+            base: usize,
+            row_ptr: &'a mut [usize],
+            col: &'a mut [usize],
+            val: &'a mut [f64],
+            diag: &'a mut [f64],
+            rhs: &'a mut [f64],
+        }
+        let mut pieces = Vec::with_capacity(blocks.len());
+        let (mut rp, mut c, mut v) = (&mut row_ptr[1..], &mut col[..], &mut val[..]);
+        let (mut d, mut b) = (&mut diag[..], &mut rhs[..]);
+        let mut base = 0;
+        for blk in blocks {
+            let (rows, len) = (blk.ends.len(), blk.col.len());
+            let (rp0, rp1) = std::mem::take(&mut rp).split_at_mut(rows);
+            let (c0, c1) = std::mem::take(&mut c).split_at_mut(len);
+            let (v0, v1) = std::mem::take(&mut v).split_at_mut(len);
+            let (d0, d1) = std::mem::take(&mut d).split_at_mut(rows);
+            let (b0, b1) = std::mem::take(&mut b).split_at_mut(rows);
+            (rp, c, v, d, b) = (rp1, c1, v1, d1, b1);
+            pieces.push(Piece {
+                blk,
+                base,
+                row_ptr: rp0,
+                col: c0,
+                val: v0,
+                diag: d0,
+                rhs: b0,
+            });
+            base += len;
+        }
+        let join = |p: Piece<'_>| {
+            for (r, e) in p.row_ptr.iter_mut().zip(&p.blk.ends) {
+                *r = p.base + e;
+            }
+            p.col.copy_from_slice(&p.blk.col);
+            p.val.copy_from_slice(&p.blk.val);
+            p.diag.copy_from_slice(&p.blk.diag);
+            p.rhs.copy_from_slice(&p.blk.rhs);
+        };
+        if nnz >= PAR_MIN {
+            pieces.into_par_iter().for_each(join);
+        } else {
+            pieces.into_iter().for_each(join);
+        }
+        let a = Self {
+            row_ptr,
+            col,
+            val,
+            diag,
+            row_key: Vec::new(),
+        };
+        (a, rhs)
+    }
+
     /// From rows of `(column, value)` entries (no duplicate columns within a row).
     pub fn from_rows(rows: &[Vec<(usize, f64)>]) -> Self {
         let n = rows.len();
@@ -57,7 +176,15 @@ impl SparseSystem {
             col,
             val,
             diag,
+            row_key: Vec::new(),
         }
+    }
+
+    /// The same system with its rows named by `keys` (one a row, each once).
+    pub fn with_row_keys(mut self, keys: Vec<u32>) -> Self {
+        assert_eq!(keys.len(), self.n(), "one key a row");
+        self.row_key = keys;
+        self
     }
 
     /// Number of rows.
@@ -208,6 +335,9 @@ pub struct SolveReport {
     /// Seconds spent factorising (direct solvers) or setting up the preconditioner (`amg-cg`;
     /// 0 for the other Krylov solvers).
     pub factorisation_s: f64,
+    /// Whether the preconditioner was carried over from the last system instead of set up
+    /// anew (`amg-cg`, [`AmgPreconditioner`]).
+    pub reused_setup: bool,
     /// Seconds spent solving (triangular solves, or the Krylov iterations).
     pub solve_s: f64,
 }
@@ -301,6 +431,7 @@ fn direct_solve(
         iterations: 0,
         residual,
         factorisation_s,
+        reused_setup: false,
         solve_s: t1.elapsed().as_secs_f64(),
     })
 }
@@ -439,6 +570,7 @@ impl LinearSolver for Bicgstab {
             iterations: it,
             residual,
             factorisation_s: 0.0,
+            reused_setup: false,
             solve_s: t0.elapsed().as_secs_f64(),
         })
     }
@@ -449,8 +581,9 @@ impl LinearSolver for Bicgstab {
 pub trait Preconditioner: Send + Sync {
     /// The solver's `--opt solver=` name with this preconditioner.
     fn solver_name(&self) -> &'static str;
-    /// Prepares `M^-1` for `a` (its diagonal is positive and finite).
-    fn setup(&mut self, a: &SparseSystem) -> Result<(), String>;
+    /// Prepares `M^-1` for `a` (its diagonal is positive and finite); true when it carried
+    /// over what it had from the last system instead of starting anew.
+    fn setup(&mut self, a: &SparseSystem) -> Result<bool, String>;
     /// Whether the setup time is reported as factorisation time (otherwise it is part of
     /// the solve time).
     fn setup_is_factorisation(&self) -> bool {
@@ -458,6 +591,9 @@ pub trait Preconditioner: Send + Sync {
     }
     /// `z = M^-1 r`, `a` the matrix of the last setup.
     fn apply(&mut self, a: &SparseSystem, r: &[f64], z: &mut [f64]);
+    /// What the solve after the last setup did: its iterations and the reduction of the
+    /// residual norm it reached (final over initial).
+    fn solved(&mut self, _iterations: u32, _reduction: f64) {}
 }
 
 /// The Jacobi (diagonal) preconditioner.
@@ -470,9 +606,9 @@ impl Preconditioner for Jacobi {
     fn solver_name(&self) -> &'static str {
         "cg"
     }
-    fn setup(&mut self, a: &SparseSystem) -> Result<(), String> {
+    fn setup(&mut self, a: &SparseSystem) -> Result<bool, String> {
         jacobi_inverse(&a.diag, &mut self.inv_d);
-        Ok(())
+        Ok(false)
     }
     fn setup_is_factorisation(&self) -> bool {
         false
@@ -483,17 +619,97 @@ impl Preconditioner for Jacobi {
     }
 }
 
-/// One smoothed-aggregation multigrid V-cycle ([`crate::amg`]), the hierarchy built anew
-/// for each matrix.
+/// One smoothed-aggregation multigrid V-cycle ([`crate::amg`]).
+///
+/// The hierarchy is built for a matrix and then carried from one system to the next
+/// ([`Amg::reuse`]) while it still works: the rows are followed by their keys
+/// ([`SparseSystem::row_key`]), the finest smoother is rebuilt from each new matrix, and the
+/// hierarchy is built anew when the last solve converged more slowly per iteration than
+/// [`REUSE_RATE`] of the first solve after the last build, when fewer than [`REUSE_MATCHED`]
+/// of the rows are found in the last system, or when the rows are not named. The choice
+/// depends only on the systems and the iteration counts: it is the same on any thread count.
 #[derive(Clone, Debug, Default)]
 pub struct AmgPreconditioner {
     amg: Option<Amg>,
+    /// The row of each key in the system the hierarchy now follows (`NO_ROW`: none), and
+    /// those keys.
+    row_of_key: Vec<u32>,
+    keys: Vec<u32>,
+    /// `ln(reduction) / iterations` of the first solve after the last build, and of the last.
+    base_rate: Option<f64>,
+    last_rate: Option<f64>,
+    old_row: Vec<Option<u32>>,
+    builds: u64,
+    reuses: u64,
 }
+
+/// A hierarchy is rebuilt when the last solve's convergence rate per iteration,
+/// `ln(reduction) / iterations`, fell below this fraction of the rate after the last build.
+pub const REUSE_RATE: f64 = 0.85;
+/// Least fraction of a system's rows found in the last system for the hierarchy to be kept.
+pub const REUSE_MATCHED: f64 = 0.9;
+const NO_ROW: u32 = u32::MAX;
 
 impl AmgPreconditioner {
     /// The hierarchy of the last setup.
     pub fn hierarchy(&self) -> Option<&Amg> {
         self.amg.as_ref()
+    }
+
+    /// Hierarchies built, and setups that carried the last one over instead.
+    pub fn setups(&self) -> (u64, u64) {
+        (self.builds, self.reuses)
+    }
+
+    /// Whether the rows of `a` are named by keys small enough for the table.
+    fn keyed(a: &SparseSystem) -> bool {
+        a.n() > 0
+            && a.row_key.len() == a.n()
+            && a.row_key.iter().all(|&k| (k as usize) < 4 * a.n() + 1024)
+    }
+
+    /// Remembers the rows of `a` by key (unnamed rows: nothing to follow).
+    fn remember_rows(&mut self, a: &SparseSystem) {
+        for &k in &self.keys {
+            self.row_of_key[k as usize] = NO_ROW;
+        }
+        self.keys.clear();
+        if !Self::keyed(a) {
+            return;
+        }
+        let top = a.row_key.iter().max().map_or(0, |&k| k as usize + 1);
+        if self.row_of_key.len() < top {
+            self.row_of_key.resize(top, NO_ROW);
+        }
+        for (i, &k) in a.row_key.iter().enumerate() {
+            self.row_of_key[k as usize] = i as u32;
+        }
+        self.keys.extend_from_slice(&a.row_key);
+    }
+
+    /// Carries the hierarchy over to `a` when the policy allows it.
+    fn try_reuse(&mut self, a: &SparseSystem) -> bool {
+        let (Some(amg), Some(base), Some(last)) =
+            (self.amg.as_mut(), self.base_rate, self.last_rate)
+        else {
+            return false;
+        };
+        if self.keys.is_empty() || !Self::keyed(a) || last > REUSE_RATE * base {
+            return false;
+        }
+        self.old_row.clear();
+        let map = &self.row_of_key;
+        self.old_row.extend(
+            a.row_key
+                .iter()
+                .map(|&k| map.get(k as usize).copied().filter(|&r| r != NO_ROW)),
+        );
+        let matched = self.old_row.iter().filter(|r| r.is_some()).count();
+        if (matched as f64) < REUSE_MATCHED * a.n() as f64 || !amg.reuse(a, &self.old_row) {
+            return false;
+        }
+        self.reuses += 1;
+        true
     }
 }
 
@@ -501,15 +717,30 @@ impl Preconditioner for AmgPreconditioner {
     fn solver_name(&self) -> &'static str {
         "amg-cg"
     }
-    fn setup(&mut self, a: &SparseSystem) -> Result<(), String> {
-        self.amg = Some(Amg::setup(a));
-        Ok(())
+    fn setup(&mut self, a: &SparseSystem) -> Result<bool, String> {
+        let reused = self.try_reuse(a);
+        if !reused {
+            self.amg = Some(Amg::setup(a));
+            self.builds += 1;
+            self.base_rate = None;
+        }
+        self.last_rate = None;
+        self.remember_rows(a);
+        Ok(reused)
     }
     fn apply(&mut self, a: &SparseSystem, r: &[f64], z: &mut [f64]) {
         self.amg
             .as_mut()
             .expect("AmgPreconditioner::apply before setup")
             .apply(a, r, z);
+    }
+    fn solved(&mut self, iterations: u32, reduction: f64) {
+        if iterations == 0 || !(reduction > 0.0 && reduction < 1.0) {
+            return;
+        }
+        let rate = reduction.ln() / f64::from(iterations);
+        self.base_rate.get_or_insert(rate);
+        self.last_rate = Some(rate);
     }
 }
 
@@ -615,9 +846,12 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
         // No preconditioner is needed when the initial guess is already converged (a flow at
         // rest): the multigrid setup costs tens of matrix products.
         let mut factorisation_s = 0.0;
-        if rn > target {
+        let rn0 = rn;
+        let set_up = rn > target;
+        let mut reused_setup = false;
+        if set_up {
             let ts = Instant::now();
-            precond.setup(a)?;
+            reused_setup = precond.setup(a)?;
             if precond.setup_is_factorisation() {
                 factorisation_s = ts.elapsed().as_secs_f64();
             }
@@ -677,10 +911,14 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
         if !rn.is_finite() {
             return Err(format!("{name} diverged after {it} iterations"));
         }
+        if set_up {
+            precond.solved(it, rn / rn0);
+        }
         Ok(SolveReport {
             iterations: it,
             residual: rn / nb,
             factorisation_s,
+            reused_setup,
             solve_s: t0.elapsed().as_secs_f64() - factorisation_s,
         })
     }
@@ -689,6 +927,44 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_assembled_in_blocks_equal_rows_assembled_one_by_one() {
+        let n: usize = 700;
+        let rows: Vec<Vec<(usize, f64)>> = (0..n)
+            .map(|i| {
+                let mut r = vec![(i, 4.0 + (i % 5) as f64)];
+                for j in [i.wrapping_sub(3), i + 1, (i * 7 + 11) % n] {
+                    if j < n && j != i && r.iter().all(|e| e.0 != j) {
+                        r.push((j, -0.1 * ((i + j) % 7) as f64));
+                    }
+                }
+                r
+            })
+            .collect();
+        let rhs: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        // Blocks of uneven sizes, one of them empty.
+        let mut blocks = Vec::new();
+        let mut start = 0;
+        for len in [0usize, 1, 250, 0, 99, 350] {
+            let mut blk = RowBlock::default();
+            for i in start..start + len {
+                blk.start_row(i);
+                blk.push(rows[i][0].0, 0.0);
+                for &(c, v) in &rows[i][1..] {
+                    blk.push(c, v);
+                }
+                blk.set(0, rows[i][0].1);
+                blk.end_row(rhs[i]);
+            }
+            start += len;
+            blocks.push(blk);
+        }
+        assert_eq!(start, n);
+        let (a, b) = SparseSystem::from_blocks(&blocks);
+        assert_eq!(a, SparseSystem::from_rows(&rows));
+        assert_eq!(b, rhs);
+    }
 
     /// A symmetric positive definite tridiagonal matrix of `n` rows with diagonals spread over
     /// four decades (so that the Jacobi scaling matters), its off-diagonals scaled to keep it

@@ -20,8 +20,10 @@ use crate::sources::lattice_kernel_sum;
 use sph_core::boundary::WallState;
 use sph_core::frame::{Advance, AfterStep, Frame, FrameConfig, Framed, FromOptions, Method};
 use sph_core::io::Checkpoint;
+use sph_core::pairs::PairShares;
 use sph_core::particles::PermuteScratch;
 use sph_core::terms::free_surface::SurfaceIndicator;
+use sph_core::terms::gradient::RawGradients;
 use sph_core::terms::viscosity::eta2;
 use sph_core::time::StepLimits;
 use sph_core::{KernelShape, OptionMap, Scene, SolverError, Vector};
@@ -48,12 +50,57 @@ pub struct PpeStats {
     pub solves: u64,
     /// Krylov iterations summed over the solves.
     pub iterations: u64,
+    /// Solves whose preconditioner was carried over from the last system (`amg-cg`).
+    pub reused_setups: u64,
     /// Largest true relative residual.
     pub max_residual: f64,
     /// The last solve.
     pub last: SolveReport,
     /// Rows of the last system.
     pub rows: usize,
+}
+
+/// The buffers of the fluid pair sweeps (`sph_core::pairs`): each pass evaluates a fluid
+/// pair once for both particles, then adds its walls and finishes particle by particle.
+#[derive(Default)]
+pub(crate) struct SweepScratch<const D: usize> {
+    /// A vector sum per particle (viscous term, shifting), and its shares.
+    pub vectors: Vec<Vector<D>>,
+    pub vector_shares: PairShares<Vector<D>>,
+    /// The renormalisation sums per particle (pressure gradient), and their shares.
+    pub gradients: Vec<RawGradients<D>>,
+    pub gradient_shares: PairShares<RawGradients<D>>,
+    /// The PPE source sums per particle, and their shares.
+    pub sources: Vec<SourceSums<D>>,
+    pub source_shares: PairShares<SourceSums<D>>,
+}
+
+/// A fluid particle's PPE source sums (`crate::sources`): the first-order term of the
+/// Laplacian, the negative velocity divergence and the kernel sum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SourceSums<const D: usize> {
+    pub first_order: Vector<D>,
+    pub neg_div: f64,
+    pub kernel: f64,
+}
+
+impl<const D: usize> Default for SourceSums<D> {
+    fn default() -> Self {
+        Self {
+            first_order: Vector::zeros(),
+            neg_div: 0.0,
+            kernel: 0.0,
+        }
+    }
+}
+
+impl<const D: usize> SourceSums<D> {
+    #[inline(always)]
+    pub fn add(&mut self, o: &Self) {
+        self.first_order += o.first_order;
+        self.neg_div += o.neg_div;
+        self.kernel += o.kernel;
+    }
 }
 
 /// Incompressible SPH by projection, for kernel shape `K` in `D` dimensions: the method's
@@ -90,6 +137,8 @@ pub struct Isph<K: KernelShape, const D: usize> {
     pub(crate) grad_p: Vec<Vector<D>>,
     /// Walls above the free surface this step (see `dry_walls`).
     pub(crate) dry: Vec<bool>,
+    /// Sums and cross-block shares of the symmetric fluid pair sweeps, kept between steps.
+    pub(crate) sweeps: SweepScratch<D>,
     pub(crate) stats: PpeStats,
     /// The step of the projection under way (the clock holds the last one taken).
     pub(crate) dt: f64,
@@ -147,6 +196,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             source: vec![0.0; n],
             grad_p: vec![Vector::zeros(); n],
             dry: Vec::new(),
+            sweeps: SweepScratch::default(),
             stats: PpeStats::default(),
             dt: 0.0,
             opts,
@@ -219,6 +269,7 @@ impl<K: KernelShape, const D: usize> Method<K, D> for Isph<K, D> {
         vec![
             ("ppe_solves", self.stats.solves as f64),
             ("ppe_iterations", self.stats.iterations as f64),
+            ("ppe_setups_reused", self.stats.reused_setups as f64),
             ("ppe_residual_max", self.stats.max_residual),
         ]
     }

@@ -12,7 +12,7 @@
 //! pressure is the weighted mean of `p_f + rho0 (g - a_w) . r_wf`. Its rows are
 //! symmetric with the fluid rows after the same volume scaling.
 
-use crate::linear::SparseSystem;
+use crate::linear::{RowBlock, SparseSystem};
 use rayon::prelude::*;
 use sph_core::{CellList, Kernel, KernelShape, Vector};
 
@@ -35,6 +35,10 @@ pub struct PpeInput<'a, K: KernelShape, const D: usize> {
     pub fluid_x: &'a [Vector<D>],
     /// Fluid volumes.
     pub fluid_vol: &'a [f64],
+    /// Fluid particle ids (distinct, below the number of fluid particles), which name the
+    /// rows for the next step's solve ([`SparseSystem::row_key`]: the id for a fluid row,
+    /// the number of fluid particles plus the index for a wall row); empty: rows not named.
+    pub fluid_id: &'a [u32],
     /// Fluid cell list.
     pub fluid_list: &'a CellList<D>,
     /// Role of each fluid particle.
@@ -94,6 +98,9 @@ pub struct Ppe {
     pub wall_row: Vec<Option<usize>>,
 }
 
+/// Particles per block of the parallel assembly.
+const ASSEMBLY_BLOCK: usize = 256;
+
 /// The pair weight `K_ij = -2 (dW/dr / r) r^2 / (r^2 + eta^2)` (positive).
 #[inline(always)]
 fn pair_weight<K: KernelShape, const D: usize>(k: &Kernel<K, D>, r: f64, eta2: f64) -> f64 {
@@ -138,94 +145,110 @@ pub fn assemble<K: KernelShape, const D: usize>(inp: &PpeInput<'_, K, D>) -> Ppe
     let fr = &fluid_row;
     let wr = &wall_row;
     let eta2 = inp.eta2;
-    // Fluid rows.
-    let fluid_rows: Vec<(Vec<(usize, f64)>, f64)> = (0..nf)
-        .into_par_iter()
-        .with_min_len(256)
-        .filter_map(|i| {
-            let row = fr[i]?;
-            let xi = inp.fluid_x[i];
-            let vi = inp.fluid_vol[i];
-            let mut e = Vec::with_capacity(40);
-            e.push((row, 0.0));
-            let (mut diag, mut b) = (0.0, inp.source[i]);
-            inp.fluid_list
-                .for_each_neighbour(&xi, inp.fluid_x, support, |j, _, r| {
-                    if j == i || r <= 0.0 {
+    // The rows in blocks of consecutive particles (fluid, then walls), assembled in
+    // parallel and joined in order.
+    let blocks_of =
+        |count: usize, row_of: &(dyn Fn(usize, &mut RowBlock) + Sync)| -> Vec<RowBlock> {
+            (0..count.div_ceil(ASSEMBLY_BLOCK))
+                .into_par_iter()
+                .map(|c| {
+                    let items = c * ASSEMBLY_BLOCK..((c + 1) * ASSEMBLY_BLOCK).min(count);
+                    let mut blk = RowBlock::default();
+                    for i in items {
+                        row_of(i, &mut blk);
+                    }
+                    blk
+                })
+                .collect()
+        };
+    // Fluid rows: the diagonal first, its value known at the end of the row.
+    let fluid_row_of = |i: usize, blk: &mut RowBlock| {
+        let Some(row) = fr[i] else { return };
+        let xi = inp.fluid_x[i];
+        let vi = inp.fluid_vol[i];
+        blk.start_row(row);
+        blk.push(row, 0.0);
+        let (mut diag, mut b) = (0.0, inp.source[i]);
+        inp.fluid_list
+            .for_each_neighbour(&xi, inp.fluid_x, support, |j, _, r| {
+                if j == i || r <= 0.0 {
+                    return;
+                }
+                let c = inp.fluid_vol[j] * pair_weight(k, r, eta2);
+                diag += c;
+                match inp.role[j] {
+                    Role::Unknown => blk.push(fr[j].unwrap_or(0), -c * vi),
+                    Role::Dirichlet(p) => b += c * p,
+                }
+            });
+        if nw > 0 {
+            inp.wall_list
+                .for_each_neighbour(&xi, inp.wall_x, support, |w, _, r| {
+                    // A dry wall is air to the fluid.
+                    if r <= 0.0 || inp.wall_dry.get(w).copied().unwrap_or(false) {
                         return;
                     }
-                    let c = inp.fluid_vol[j] * pair_weight(k, r, eta2);
+                    let c = inp.wall_vol[w] * pair_weight(k, r, eta2);
                     diag += c;
-                    match inp.role[j] {
-                        Role::Unknown => e.push((fr[j].unwrap_or(0), -c * vi)),
-                        Role::Dirichlet(p) => b += c * p,
+                    if let Some(col) = wr[w] {
+                        blk.push(col, -c * vi);
                     }
                 });
-            if nw > 0 {
-                inp.wall_list
-                    .for_each_neighbour(&xi, inp.wall_x, support, |w, _, r| {
-                        // A dry wall is air to the fluid.
-                        if r <= 0.0 || inp.wall_dry.get(w).copied().unwrap_or(false) {
-                            return;
-                        }
-                        let c = inp.wall_vol[w] * pair_weight(k, r, eta2);
-                        diag += c;
-                        if let Some(col) = wr[w] {
-                            e.push((col, -c * vi));
-                        }
-                    });
-            }
-            e[0].1 = diag * vi;
-            Some((e, b * vi))
-        })
-        .collect();
+        }
+        blk.set(0, diag * vi);
+        blk.end_row(b * vi);
+    };
     // Wall rows.
-    let wall_rows: Vec<(Vec<(usize, f64)>, f64)> = (0..nw)
-        .into_par_iter()
-        .with_min_len(256)
-        .filter_map(|w| {
-            let row = wr[w]?;
-            let xw = inp.wall_x[w];
-            let vw = inp.wall_vol[w];
-            let g = inp.wall_gradient[w];
-            let flux = inp
-                .wall_flux
-                .filter(|fl| fl.wall_v[w] == Vector::<D>::zeros())
-                .map(|fl| (fl, fl.wall_normal[w]));
-            let mut e = Vec::with_capacity(30);
-            e.push((row, 0.0));
-            let (mut diag, mut b) = (0.0, 0.0);
-            inp.fluid_list
-                .for_each_neighbour(&xw, inp.fluid_x, support, |f, d, r| {
-                    if r <= 0.0 {
-                        return;
-                    }
-                    let c = inp.fluid_vol[f] * pair_weight(k, r, eta2);
-                    diag += c;
-                    // d = x_w - x_f.
-                    b += c * g.dot(&d);
-                    if let Some((fl, n)) = flux {
-                        let un = fl.fluid_v[f].dot(&n);
-                        let un = if fl.one_sided { un.min(0.0) } else { un };
-                        b += c * fl.rho_over_dt * un * n.dot(&d);
-                    }
-                    match inp.role[f] {
-                        Role::Unknown => e.push((fr[f].unwrap_or(0), -c * vw)),
-                        Role::Dirichlet(p) => b += c * p,
-                    }
-                });
-            e[0].1 = diag * vw;
-            Some((e, b * vw))
-        })
-        .collect();
-    let mut rows = Vec::with_capacity(n);
-    let mut b = Vec::with_capacity(n);
-    for (e, bi) in fluid_rows.into_iter().chain(wall_rows) {
-        rows.push(e);
-        b.push(bi);
+    let wall_row_of = |w: usize, blk: &mut RowBlock| {
+        let Some(row) = wr[w] else { return };
+        let xw = inp.wall_x[w];
+        let vw = inp.wall_vol[w];
+        let g = inp.wall_gradient[w];
+        let flux = inp
+            .wall_flux
+            .filter(|fl| fl.wall_v[w] == Vector::<D>::zeros())
+            .map(|fl| (fl, fl.wall_normal[w]));
+        blk.start_row(row);
+        blk.push(row, 0.0);
+        let (mut diag, mut b) = (0.0, 0.0);
+        inp.fluid_list
+            .for_each_neighbour(&xw, inp.fluid_x, support, |f, d, r| {
+                if r <= 0.0 {
+                    return;
+                }
+                let c = inp.fluid_vol[f] * pair_weight(k, r, eta2);
+                diag += c;
+                // d = x_w - x_f.
+                b += c * g.dot(&d);
+                if let Some((fl, n)) = flux {
+                    let un = fl.fluid_v[f].dot(&n);
+                    let un = if fl.one_sided { un.min(0.0) } else { un };
+                    b += c * fl.rho_over_dt * un * n.dot(&d);
+                }
+                match inp.role[f] {
+                    Role::Unknown => blk.push(fr[f].unwrap_or(0), -c * vw),
+                    Role::Dirichlet(p) => b += c * p,
+                }
+            });
+        blk.set(0, diag * vw);
+        blk.end_row(b * vw);
+    };
+    let mut blocks = blocks_of(nf, &fluid_row_of);
+    blocks.extend(blocks_of(nw, &wall_row_of));
+    let (mut a, b) = SparseSystem::from_blocks(&blocks);
+    debug_assert_eq!(a.n(), n);
+    if inp.fluid_id.len() == nf {
+        let fluid_keys = fluid_row
+            .iter()
+            .zip(inp.fluid_id)
+            .filter_map(|(r, &id)| r.map(|_| id));
+        let wall_keys = (0..nw)
+            .filter(|&w| wall_row[w].is_some())
+            .map(|w| (nf + w) as u32);
+        a = a.with_row_keys(fluid_keys.chain(wall_keys).collect());
     }
     Ppe {
-        a: SparseSystem::from_rows(&rows),
+        a,
         b,
         fluid_row,
         wall_row,
@@ -297,6 +320,7 @@ mod tests {
             eta2: sph_core::terms::viscosity::eta2(h),
             fluid_x: &l.x,
             fluid_vol: &l.vol,
+            fluid_id: &[],
             fluid_list: &l.list,
             role,
             source,

@@ -10,7 +10,8 @@ use sph_core::terms::viscosity::laplacian_factor;
 use sph_core::{KernelShape, Vector};
 
 impl<K: KernelShape, const D: usize> Isph<K, D> {
-    /// `u* = u + dt (nu lap u + g)` with the laminar term of Morris et al. (1997).
+    /// `u* = u + dt (nu lap u + g)` with the laminar term of Morris et al. (1997): the fluid
+    /// pairs in one symmetric sweep, the walls and the update particle by particle.
     pub(crate) fn predict(&mut self, frame: &Frame<K, D>, dt: f64) {
         let k = &frame.kernel;
         let support = k.support();
@@ -21,27 +22,38 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let viscous = nu > 0.0;
         let wall_visc = viscous && frame.has_walls && frame.slip == WallSlip::NoSlip;
         let g = frame.accel.unwrap_or_else(Vector::zeros);
+        // Morris et al. (1997) with rho = rho0: m_j nu (2 / rho0) = 2 nu V_j; the pair factor
+        // without the neighbour's volume is shared by both particles.
+        let factor = |r: f64| laplacian_factor(2.0, k.f_ij(r), r * r, eta2);
+        let sums = &mut self.sweeps.vectors;
+        sums.clear();
+        sums.resize(f.len(), Vector::zeros());
+        if viscous {
+            fl.par_pair_sweep(
+                &f.x,
+                support,
+                sums,
+                &mut self.sweeps.vector_shares,
+                |acc, i, j, _, r| {
+                    let dv = (f.v[i] - f.v[j]) * factor(r);
+                    (acc + dv * f.vol[j], -dv * f.vol[i])
+                },
+                |o, share| *o += share,
+            );
+        }
+        let sums = &*sums;
         par_gather(&mut self.u_star, |i, out| {
             let vi = f.v[i];
             let mut a = g;
             if viscous {
-                let xi = f.x[i];
-                let lap = |acc: Vector<D>, vol: f64, vj: &Vector<D>, r: f64| {
-                    // Morris et al. (1997) with rho = rho0: m_j nu (2 / rho0) = 2 nu V_j.
-                    acc + (vi - vj) * laplacian_factor(2.0 * vol, k.f_ij(r), r * r, eta2)
-                };
-                a += fl.fold_neighbours(&xi, &f.x, support, Vector::zeros(), |acc, j, _, r| {
-                    if j == i {
-                        acc
-                    } else {
-                        lap(acc, f.vol[j], &f.v[j], r)
-                    }
-                }) * nu;
+                let mut lap = sums[i];
                 if wall_visc {
-                    a += wl.fold_neighbours(&xi, &w.x, support, Vector::zeros(), |acc, j, _, r| {
-                        lap(acc, w.vol[j], &ws[j].v_visc, r)
-                    }) * nu;
+                    let xi = f.x[i];
+                    lap = wl.fold_neighbours(&xi, &w.x, support, lap, |acc, j, _, r| {
+                        acc + (vi - ws[j].v_visc) * (w.vol[j] * factor(r))
+                    });
                 }
+                a += lap * nu;
             }
             *out = vi + a * dt;
         });

@@ -17,7 +17,7 @@ use sph_core::boundary::WallSlip;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
 use sph_core::terms::free_surface::{mark_free_surface, position_divergence};
-use sph_core::terms::gradient::{moment_term, renormalise_guarded, scalar_term, Mat};
+use sph_core::terms::gradient::{renormalise_guarded, GradientSet, RawGradients};
 use sph_core::terms::wall_normals::estimate_wall_normals;
 use sph_core::{KernelShape, SolverError, Vector};
 
@@ -25,6 +25,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
     fn record(&mut self, frame: &mut Frame<K, D>, rep: &SolveReport, rows: usize) {
         self.stats.solves += 1;
         self.stats.iterations += rep.iterations as u64;
+        self.stats.reused_setups += u64::from(rep.reused_setup);
         self.stats.last = *rep;
         self.stats.rows = rows;
         frame.timings.add("ppe_factorisation", rep.factorisation_s);
@@ -168,6 +169,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             eta2: self.eta2,
             fluid_x: &frame.fluid.x,
             fluid_vol: &frame.fluid.vol,
+            fluid_id: &frame.fluid.id,
             fluid_list: &frame.fluid_list,
             role: &self.role,
             source: &self.source,
@@ -263,8 +265,9 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
     }
 
     /// Pressure gradient in difference form over fluid and wall neighbours, renormalised
-    /// (exact for linear fields, also where the support is cut) when asked.
-    pub(crate) fn pressure_gradient(&self, frame: &Frame<K, D>, out: &mut [Vector<D>]) {
+    /// (exact for linear fields, also where the support is cut) when asked: the fluid pairs
+    /// in one symmetric sweep, the walls and the renormalisation particle by particle.
+    pub(crate) fn pressure_gradient(&mut self, frame: &Frame<K, D>, out: &mut [Vector<D>]) {
         let k = &frame.kernel;
         let support = k.support();
         let (f, w) = (&frame.fluid, &frame.walls);
@@ -272,47 +275,54 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let has_walls = frame.has_walls;
         let renorm = self.opts.grad_correction;
         let dry = &self.dry;
-        par_gather(out, |i, out| {
-            let xi = f.x[i];
-            let pi = f.p[i];
-            let pair = |(g, m): (Vector<D>, Mat<D>), vol: f64, pj: f64, d: Vector<D>, r: f64| {
+        let set = GradientSet {
+            scalar: true,
+            vector: false,
+            kernel: false,
+        };
+        let no_v = Vector::<D>::zeros();
+        let sums = &mut self.sweeps.gradients;
+        sums.clear();
+        sums.resize(f.len(), RawGradients::zero());
+        fl.par_pair_sweep(
+            &f.x,
+            support,
+            sums,
+            &mut self.sweeps.gradient_shares,
+            |mut acc: RawGradients<D>, i, j, d, r| {
                 if r <= 0.0 {
-                    return (g, m);
+                    return (acc, RawGradients::zero());
                 }
                 let grad = d * k.f_ij(r);
-                let m = if renorm {
-                    m - moment_term(&grad, vol, &d)
-                } else {
-                    m
-                };
-                (g + scalar_term(&grad, vol, pj - pi), m)
-            };
-            let mut acc = fl.fold_neighbours(
-                &xi,
-                &f.x,
-                support,
-                (Vector::zeros(), Mat::zeros()),
-                |a, j, d, r| pair(a, f.vol[j], f.p[j], d, r),
-            );
+                let share =
+                    acc.add_pair(set, &grad, &d, f.vol[i], f.vol[j], f.p[j] - f.p[i], &no_v);
+                (acc, share)
+            },
+            |o, share| o.add(&share, set),
+        );
+        let sums = &*sums;
+        par_gather(out, |i, out| {
+            let mut acc = sums[i];
             if has_walls {
-                acc = wl.fold_neighbours(&xi, &w.x, support, acc, |a, j, d, r| {
-                    if dry.get(j).copied().unwrap_or(false) {
-                        a
-                    } else {
-                        pair(a, w.vol[j], w.p[j], d, r)
+                let (xi, pi) = (f.x[i], f.p[i]);
+                acc = wl.fold_neighbours(&xi, &w.x, support, acc, |mut a, j, d, r| {
+                    if r > 0.0 && !dry.get(j).copied().unwrap_or(false) {
+                        let grad = d * k.f_ij(r);
+                        a.add_neighbour(set, &grad, &d, w.vol[j], w.p[j] - pi, &no_v);
                     }
+                    a
                 });
             }
-            let (mut gp, m) = acc;
             // The moment matrix is the identity in a full support and about I / 2 at a flat
             // free surface; a particle with a few neighbours on one side (spray) has a nearly
             // singular one, whose inverse would turn round-off into a huge gradient. Such a
             // particle keeps the plain gradient.
             // (The Frobenius norm of the inverse bounds 1 / lambda_min from above.)
-            if renorm {
-                gp = renormalise_guarded(&m, gp, MIN_MOMENT_EIGENVALUE);
-            }
-            *out = gp;
+            *out = if renorm {
+                renormalise_guarded(&acc.moment, acc.scalar, MIN_MOMENT_EIGENVALUE)
+            } else {
+                acc.scalar
+            };
         });
     }
 

@@ -34,23 +34,39 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let free_surface = frame.free_surface;
         let near = NEAR_FRACTION * D as f64;
         let on_surface = &self.on_surface;
+        // The concentration-gradient weight without the neighbour's volume, shared by both
+        // particles of a pair.
+        let weight = |r: f64| k.f_ij(r) * anti_clustering_weight(k.w(r) / w_dx);
+        let sums = &mut self.sweeps.vectors;
+        sums.clear();
+        sums.resize(f.len(), Vector::zeros());
+        fl.par_pair_sweep(
+            &f.x,
+            support,
+            sums,
+            &mut self.sweeps.vector_shares,
+            |acc, i, j, d, r| {
+                if r <= 0.0 {
+                    return (acc, Vector::zeros());
+                }
+                let c = d * weight(r);
+                (acc + c * f.vol[j], -c * f.vol[i])
+            },
+            |o, share| *o += share,
+        );
+        let sums = &*sums;
         par_gather(&mut self.shift, |i, out| {
             let xi = f.x[i];
-            let pair = |c: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
-                if r <= 0.0 {
-                    return c;
-                }
-                c + d * (vol * k.f_ij(r) * anti_clustering_weight(k.w(r) / w_dx))
-            };
-            let mut c = fl.fold_neighbours(&xi, &f.x, support, Vector::zeros(), |a, j, d, r| {
-                pair(a, f.vol[j], d, r)
-            });
+            let mut c = sums[i];
             // Direction away from the walls (zero without wall neighbours).
             let mut away = Vector::<D>::zeros();
             if has_walls {
-                c = wl.fold_neighbours(&xi, &w.x, support, c, |a, j, d, r| pair(a, w.vol[j], d, r));
-                away = wl.fold_neighbours(&xi, &w.x, support, away, |a, j, d, r| {
-                    a + d * (w.vol[j] * k.w(r))
+                (c, away) = wl.fold_neighbours(&xi, &w.x, support, (c, away), |(c, a), j, d, r| {
+                    if r <= 0.0 {
+                        return (c, a);
+                    }
+                    let vol = w.vol[j];
+                    (c + d * (vol * weight(r)), a + d * (vol * k.w(r)))
                 });
             }
             let mut s = -c * coef;

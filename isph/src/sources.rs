@@ -7,7 +7,7 @@
 //! particles hold the pressure of the layer above them (Dirichlet); without one, the source's
 //! mean is removed and one particle pinned.
 
-use crate::method::Isph;
+use crate::method::{Isph, SourceSums};
 use crate::options::{LaplacianCorrection, SourceChoice};
 use crate::ppe::Role;
 use sph_core::frame::Frame;
@@ -67,10 +67,49 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let flux = has_walls && self.opts.wall_flux;
         let one_sided = frame.free_surface && self.opts.wall_separation;
         let normals = &self.wall_normal;
+        let cut = |i: usize| lagged && (everywhere || surf[i].div_r < near);
+        // The fluid pairs in one symmetric sweep: each factor once, the neighbour's volume
+        // applied for each side; the kernel sum (where the source reads it) starts from the
+        // particle's own term.
+        let sums = &mut self.sweeps.sources;
+        sums.clear();
+        sums.extend(f.vol.iter().map(|&v| SourceSums {
+            kernel: v * k.w(0.0),
+            ..SourceSums::default()
+        }));
+        fl.par_pair_sweep(
+            &f.x,
+            support,
+            sums,
+            &mut self.sweeps.source_shares,
+            |mut acc: SourceSums<D>, i, j, d, r| {
+                let (vi, vj) = (f.vol[i], f.vol[j]);
+                let mut share = SourceSums::default();
+                if need_sigma {
+                    let wr = k.w(r);
+                    acc.kernel += vj * wr;
+                    share.kernel = vi * wr;
+                }
+                if r > 0.0 {
+                    let fij = k.f_ij(r);
+                    if lagged {
+                        let t = d * laplacian_factor(-2.0, fij, r * r, eta2);
+                        acc.first_order += t * vj;
+                        share.first_order = -(t * vi);
+                    }
+                    let div = (us[i] - us[j]).dot(&d) * fij;
+                    acc.neg_div += vj * div;
+                    share.neg_div = vi * div;
+                }
+                (acc, share)
+            },
+            |o, share| o.add(&share),
+        );
+        let sums = &*sums;
         par_gather(&mut self.source, |i, out| {
             let xi = f.x[i];
             let ui = us[i];
-            let cut = lagged && (everywhere || surf[i].div_r < near);
+            let cut = cut(i);
             // The first-order term where the support is cut (zero elsewhere).
             let first_order = |acc: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
                 if !cut || r <= 0.0 {
@@ -78,16 +117,8 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                 }
                 acc + d * laplacian_factor(-2.0 * vol, k.f_ij(r), r * r, eta2)
             };
-            // One sweep per set: (first-order sum, -div u*, kernel sum).
-            let zero = (Vector::<D>::zeros(), 0.0, 0.0);
-            let acc = fl.fold_neighbours(&xi, &f.x, support, zero, |(s1, a, s), j, d, r| {
-                let s1 = first_order(s1, f.vol[j], d, r);
-                let wv = f.vol[j] * k.w(r);
-                if j == i {
-                    return (s1, a, s + wv);
-                }
-                (s1, a + f.vol[j] * (ui - us[j]).dot(&d) * k.f_ij(r), s + wv)
-            });
+            let fluid = sums[i];
+            let acc = (fluid.first_order, fluid.neg_div, fluid.kernel);
             let (s1, ndiv, sig) = if has_walls {
                 wl.fold_neighbours(&xi, &w.x, support, acc, |(s1, a, s), j, d, r| {
                     if dry.get(j).copied().unwrap_or(false) {
