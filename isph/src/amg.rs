@@ -884,6 +884,38 @@ mod tests {
         (0..n).map(|i| (i as f64 * 0.37).sin() + 0.3).collect()
     }
 
+    /// The direct solution of `a x = b`.
+    fn cholesky(a: &SparseSystem, b: &[f64]) -> Vec<f64> {
+        let mut x = vec![0.0; b.len()];
+        SolverChoice::Cholesky
+            .build(1e-12, 1)
+            .solve(a, b, &mut x)
+            .unwrap();
+        x
+    }
+
+    /// Asserts that one V-cycle `B` of `amg` is a symmetric positive definite operator (on
+    /// two fixed vectors `u`, `v`), `a` the matrix it serves; returns `(u, v, B u, B v)`.
+    #[allow(clippy::type_complexity)]
+    fn assert_spd_cycle(
+        amg: &mut Amg,
+        a: &SparseSystem,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let n = a.n();
+        let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).sin()).collect();
+        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 1.93).cos() + 0.1).collect();
+        let (mut bu, mut bv) = (vec![0.0; n], vec![0.0; n]);
+        amg.apply(a, &u, &mut bu);
+        amg.apply(a, &v, &mut bv);
+        let d = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(x, y)| x * y).sum::<f64>();
+        let (ubv, vbu) = (d(&u, &bv), d(&v, &bu));
+        let scale = d(&u, &u).sqrt() * d(&bv, &bv).sqrt();
+        println!("n = {n}: u.Bv {ubv:.6e}, v.Bu {vbu:.6e}");
+        assert!((ubv - vbu).abs() <= 1e-12 * scale, "{ubv} {vbu}");
+        assert!(d(&u, &bu) > 0.0 && d(&v, &bv) > 0.0);
+        (u, v, bu, bv)
+    }
+
     fn max_abs(v: &[f64]) -> f64 {
         v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
     }
@@ -903,11 +935,7 @@ mod tests {
         ] {
             let n = a.n();
             let b = rhs(n);
-            let mut exact = vec![0.0; n];
-            SolverChoice::Cholesky
-                .build(1e-12, 1)
-                .solve(&a, &b, &mut exact)
-                .unwrap();
+            let exact = cholesky(&a, &b);
             let tol = 1e-10;
             let mut x = vec![0.0; n];
             let rep = SolverChoice::AmgCg
@@ -948,21 +976,7 @@ mod tests {
         for a in [poisson_1d(700), poisson_2d(75, true), poisson_2d(40, false)] {
             let n = a.n();
             let mut amg = Amg::setup(&a);
-            let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).sin()).collect();
-            let v: Vec<f64> = (0..n).map(|i| (i as f64 * 1.93).cos() + 0.1).collect();
-            let (mut bu, mut bv) = (vec![0.0; n], vec![0.0; n]);
-            amg.apply(&a, &u, &mut bu);
-            amg.apply(&a, &v, &mut bv);
-            let d = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(x, y)| x * y).sum::<f64>();
-            let (ubv, vbu) = (d(&u, &bv), d(&v, &bu));
-            let scale = d(&u, &u).sqrt() * d(&bv, &bv).sqrt();
-            println!("n = {n}: u.Bv {ubv:.6e}, v.Bu {vbu:.6e}");
-            assert!((ubv - vbu).abs() <= 1e-12 * scale, "{ubv} {vbu}");
-            for w in [&u, &v] {
-                let mut bw = vec![0.0; n];
-                amg.apply(&a, w, &mut bw);
-                assert!(d(w, &bw) > 0.0);
-            }
+            let (u, v, bu, bv) = assert_spd_cycle(&mut amg, &a);
             // Linear: B (u + 2 v) = B u + 2 B v.
             let w: Vec<f64> = u.iter().zip(&v).map(|(p, q)| p + 2.0 * q).collect();
             let mut bw = vec![0.0; n];
@@ -1016,11 +1030,7 @@ mod tests {
         let moved = reordered(&a, &order, 0.05);
         assert!(moved.asymmetry() < 1e-14, "{}", moved.asymmetry());
         let b = rhs(n);
-        let mut exact = vec![0.0; n];
-        SolverChoice::Cholesky
-            .build(1e-12, 1)
-            .solve(&moved, &b, &mut exact)
-            .unwrap();
+        let exact = cholesky(&moved, &b);
         let tol = 1e-10;
         let mut solver = crate::linear::AmgCg::new(tol, 500);
         let mut x = vec![0.0; n];
@@ -1053,15 +1063,7 @@ mod tests {
         let mut amg = Amg::setup(&a);
         let old_row: Vec<Option<u32>> = order.iter().map(|&o| Some(o as u32)).collect();
         assert!(amg.reuse(&moved, &old_row));
-        let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.71).sin()).collect();
-        let v: Vec<f64> = (0..n).map(|i| (i as f64 * 1.93).cos() + 0.1).collect();
-        let (mut bu, mut bv) = (vec![0.0; n], vec![0.0; n]);
-        amg.apply(&moved, &u, &mut bu);
-        amg.apply(&moved, &v, &mut bv);
-        let d = |p: &[f64], q: &[f64]| p.iter().zip(q).map(|(x, y)| x * y).sum::<f64>();
-        let scale = d(&u, &u).sqrt() * d(&bv, &bv).sqrt();
-        assert!((d(&u, &bv) - d(&v, &bu)).abs() <= 1e-12 * scale);
-        assert!(d(&u, &bu) > 0.0 && d(&v, &bv) > 0.0);
+        assert_spd_cycle(&mut amg, &moved);
     }
 
     #[test]
