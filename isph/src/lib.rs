@@ -19,10 +19,11 @@
 //!   divergence, Lee et al. 2008) held by a Dirichlet value ([`ppe`]).
 //! - Linear solvers behind [`linear::LinearSolver`]: faer sparse LU, faer sparse Cholesky of
 //!   the symmetrised operator, Jacobi-preconditioned BiCGSTAB (van der Vorst 1992),
-//!   Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952), the default, and
+//!   Jacobi-preconditioned conjugate gradients (Hestenes & Stiefel 1952), and the default,
 //!   conjugate gradients preconditioned by a smoothed-aggregation multigrid V-cycle (Vaněk,
-//!   Mandel & Brezina 1996; [`amg`]; `amg-cg`): about 20 times fewer iterations than
-//!   Jacobi's, half the wall time on taylor-green at N = 100.
+//!   Mandel & Brezina 1996; [`amg`]; `amg-cg`), its hierarchy carried from step to step while
+//!   it still converges well: 17 times fewer iterations than Jacobi's and 0.42 of its wall
+//!   time on taylor-green at N = 100.
 //!
 //! Layout: [`method`] (the state on the sph-core frame, construction, step), [`projection`]
 //! (one projection step, the pressure gradient), [`predict`], [`sources`] (PPE sources and

@@ -136,7 +136,7 @@ pub mod decl {
     /// `solver`.
     pub const SOLVER: OptionSpec = OptionSpec::choice::<SolverChoice>(
         "solver",
-        "cg",
+        "amg-cg",
         "linear solver of the pressure Poisson equation",
     );
     /// `tol`.
@@ -264,7 +264,7 @@ pub struct IsphOptions {
     pub kernel: KernelChoice,
     /// Smoothing length over particle spacing (`hdx`).
     pub hdx: f64,
-    /// Linear solver (`solver`: `cg` (default), `amg-cg`, `bicgstab`, `cholesky` or `lu`).
+    /// Linear solver (`solver`: `amg-cg` (default), `cg`, `bicgstab`, `cholesky` or `lu`).
     pub solver: SolverChoice,
     /// Relative residual of the Krylov solver (`tol`).
     pub tol: f64,
