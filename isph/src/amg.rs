@@ -1068,7 +1068,7 @@ mod tests {
 
     #[test]
     fn the_hierarchy_is_built_anew_when_carrying_it_stops_paying() {
-        use crate::linear::{AmgPreconditioner, Preconditioner, REUSE_MATCHED, REUSE_RATE};
+        use crate::linear::{AmgPreconditioner, Preconditioner, REUSE_RATE};
         let a = poisson_2d(40, false);
         let n = a.n();
         let keyed = a.clone().with_row_keys((0..n as u32).collect());
@@ -1089,16 +1089,21 @@ mod tests {
         p.solved(10, base.powf(REUSE_RATE * 0.99));
         assert!(!p.setup(&keyed).unwrap());
         assert_eq!(p.setups(), (4, 2));
-        // Too few rows found in the last system: built anew.
+        // One row not found in the last system: built anew.
         p.solved(10, base);
-        let unmatched = ((1.0 - REUSE_MATCHED) * n as f64).ceil() as u32 + 1;
         let renamed = a.clone().with_row_keys(
             (0..n as u32)
-                .map(|k| if k < unmatched { k + n as u32 } else { k })
+                .map(|k| if k == 7 { n as u32 } else { k })
                 .collect(),
         );
         assert!(!p.setup(&renamed).unwrap());
         assert_eq!(p.setups(), (5, 2));
+        // A carried hierarchy gets three times the iterations the build's rate predicts.
+        p.solved(10, base);
+        assert!(p.setup(&renamed).unwrap());
+        // (ln 1e-4 / (ln 1e-8 / 10) = 5 iterations predicted, to round-off.)
+        let budget = p.carried_budget(1e-4).unwrap();
+        assert!((25..=26).contains(&budget), "{budget}");
     }
 
     #[test]

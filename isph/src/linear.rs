@@ -594,6 +594,15 @@ pub trait Preconditioner: Send + Sync {
     /// What the solve after the last setup did: its iterations and the reduction of the
     /// residual norm it reached (final over initial).
     fn solved(&mut self, _iterations: u32, _reduction: f64) {}
+    /// Sets up anew for `a`, carrying nothing over (after [`Self::carried_budget`] ran out).
+    fn rebuild(&mut self, a: &SparseSystem) -> Result<(), String> {
+        self.setup(a).map(|_| ())
+    }
+    /// After a setup that carried something over: the iterations the solve may take to reduce
+    /// its residual by `reduction` before the preconditioner is set up anew; `None`: no limit.
+    fn carried_budget(&self, _reduction: f64) -> Option<u32> {
+        None
+    }
 }
 
 /// The Jacobi (diagonal) preconditioner.
@@ -625,9 +634,16 @@ impl Preconditioner for Jacobi {
 /// ([`Amg::reuse`]) while it still works: the rows are followed by their keys
 /// ([`SparseSystem::row_key`]), the finest smoother is rebuilt from each new matrix, and the
 /// hierarchy is built anew when the last solve converged more slowly per iteration than
-/// [`REUSE_RATE`] of the first solve after the last build, when fewer than [`REUSE_MATCHED`]
-/// of the rows are found in the last system, or when the rows are not named. The choice
-/// depends only on the systems and the iteration counts: it is the same on any thread count.
+/// [`REUSE_RATE`] of the first solve after the last build, when the unknowns are not those of
+/// the last system (a row added or gone: a wall wetted, a particle reaching the free surface)
+/// or not named, and within a solve that a carried hierarchy does not finish in three times
+/// the iterations the last build's rate predicts (plus ten): the iteration then goes on from
+/// where it is with a new hierarchy. (A hierarchy carried over to a system with a few rows
+/// added or gone, those left out of the coarse correction, is still a valid preconditioner,
+/// but on the nearly singular systems of closed or periodic domains its coarse matrix no
+/// longer matches the near-null mode: the lid cavity at N = 100, re = 1000, with 1.4 % of the
+/// rows changed, did not converge in 2000 iterations.) The choice depends only on the
+/// systems and the iteration counts: it is the same on any thread count.
 #[derive(Clone, Debug, Default)]
 pub struct AmgPreconditioner {
     amg: Option<Amg>,
@@ -646,8 +662,6 @@ pub struct AmgPreconditioner {
 /// A hierarchy is rebuilt when the last solve's convergence rate per iteration,
 /// `ln(reduction) / iterations`, fell below this fraction of the rate after the last build.
 pub const REUSE_RATE: f64 = 0.85;
-/// Least fraction of a system's rows found in the last system for the hierarchy to be kept.
-pub const REUSE_MATCHED: f64 = 0.9;
 const NO_ROW: u32 = u32::MAX;
 
 impl AmgPreconditioner {
@@ -697,6 +711,9 @@ impl AmgPreconditioner {
         if self.keys.is_empty() || !Self::keyed(a) || last > REUSE_RATE * base {
             return false;
         }
+        if a.n() != self.keys.len() {
+            return false;
+        }
         self.old_row.clear();
         let map = &self.row_of_key;
         self.old_row.extend(
@@ -704,8 +721,7 @@ impl AmgPreconditioner {
                 .iter()
                 .map(|&k| map.get(k as usize).copied().filter(|&r| r != NO_ROW)),
         );
-        let matched = self.old_row.iter().filter(|r| r.is_some()).count();
-        if (matched as f64) < REUSE_MATCHED * a.n() as f64 || !amg.reuse(a, &self.old_row) {
+        if self.old_row.iter().any(Option::is_none) || !amg.reuse(a, &self.old_row) {
             return false;
         }
         self.reuses += 1;
@@ -727,6 +743,19 @@ impl Preconditioner for AmgPreconditioner {
         self.last_rate = None;
         self.remember_rows(a);
         Ok(reused)
+    }
+    fn rebuild(&mut self, a: &SparseSystem) -> Result<(), String> {
+        self.amg = Some(Amg::setup(a));
+        self.builds += 1;
+        self.base_rate = None;
+        self.last_rate = None;
+        self.remember_rows(a);
+        Ok(())
+    }
+    fn carried_budget(&self, reduction: f64) -> Option<u32> {
+        let base = self.base_rate?;
+        let expected = (reduction.ln() / base).max(1.0);
+        Some((3.0 * expected).ceil() as u32 + 10)
     }
     fn apply(&mut self, a: &SparseSystem, r: &[f64], z: &mut [f64]) {
         self.amg
@@ -856,6 +885,15 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
                 factorisation_s = ts.elapsed().as_secs_f64();
             }
         }
+        // A carried-over preconditioner that has not finished within its budget is set up
+        // anew, and the iteration goes on from the current residual; the rate reported is
+        // then that of the iterations after the new setup.
+        let mut budget = if reused_setup {
+            precond.carried_budget(target / rn0)
+        } else {
+            None
+        };
+        let (mut rate_it, mut rate_rn) = (0, rn0);
         // The last true residual norm, for the replacement test, and whether `rn` is the true
         // residual of the current `x`.
         let mut true_rn = rn;
@@ -867,6 +905,15 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
             p.copy_from_slice(z);
             let mut rz = dot(r, z);
             while it < *max_iter {
+                if budget.is_some_and(|b| it >= b) {
+                    budget = None;
+                    let ts = Instant::now();
+                    precond.rebuild(a)?;
+                    factorisation_s += ts.elapsed().as_secs_f64();
+                    reused_setup = false;
+                    (rate_it, rate_rn) = (it, rn);
+                    continue 'restart;
+                }
                 it += 1;
                 a.mul(p, ap);
                 let pap = dot(p, ap);
@@ -912,7 +959,7 @@ impl<M: Preconditioner + Default> LinearSolver for Pcg<M> {
             return Err(format!("{name} diverged after {it} iterations"));
         }
         if set_up {
-            precond.solved(it, rn / rn0);
+            precond.solved(it - rate_it, rn / rate_rn);
         }
         Ok(SolveReport {
             iterations: it,
