@@ -114,6 +114,24 @@ fn bench_ppe(c: &mut Criterion) {
                 })
             });
         }
+        // amg-cg as in a run: the rows named, the hierarchy of the first solve carried to the
+        // next (the same matrix here, so every timed solve reuses it: the saving of the setup).
+        let keyed = ppe
+            .a
+            .clone()
+            .with_row_keys((0..ppe.b.len() as u32).collect());
+        let mut solver = SolverChoice::AmgCg.build(1e-8, 10_000);
+        solver
+            .solve(&keyed, &ppe.b, &mut vec![0.0; ppe.b.len()])
+            .unwrap();
+        g.bench_function(BenchmarkId::new("amg-cg-carried", n), |b| {
+            b.iter(|| {
+                let mut x = vec![0.0; ppe.b.len()];
+                let rep = solver.solve(&keyed, &ppe.b, &mut x).unwrap();
+                assert!(rep.reused_setup);
+                rep
+            })
+        });
     }
     g.finish();
 }
