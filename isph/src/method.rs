@@ -20,7 +20,7 @@ use crate::sources::lattice_kernel_sum;
 use sph_core::boundary::WallState;
 use sph_core::frame::{Advance, AfterStep, Frame, FrameConfig, Framed, FromOptions, Method};
 use sph_core::io::Checkpoint;
-use sph_core::pairs::PairShares;
+use sph_core::pairs::PairSums;
 use sph_core::particles::PermuteScratch;
 use sph_core::terms::free_surface::SurfaceIndicator;
 use sph_core::terms::gradient::RawGradients;
@@ -64,15 +64,12 @@ pub struct PpeStats {
 /// pair once for both particles, then adds its walls and finishes particle by particle.
 #[derive(Default)]
 pub(crate) struct SweepScratch<const D: usize> {
-    /// A vector sum per particle (viscous term, shifting), and its shares.
-    pub vectors: Vec<Vector<D>>,
-    pub vector_shares: PairShares<Vector<D>>,
-    /// The renormalisation sums per particle (pressure gradient), and their shares.
-    pub gradients: Vec<RawGradients<D>>,
-    pub gradient_shares: PairShares<RawGradients<D>>,
-    /// The PPE source sums per particle, and their shares.
-    pub sources: Vec<SourceSums<D>>,
-    pub source_shares: PairShares<SourceSums<D>>,
+    /// A vector sum per particle (viscous term, shifting).
+    pub vectors: PairSums<Vector<D>, Vector<D>>,
+    /// The renormalisation sums per particle (pressure gradient).
+    pub gradients: PairSums<RawGradients<D>, RawGradients<D>>,
+    /// The PPE source sums per particle.
+    pub sources: PairSums<SourceSums<D>, SourceSums<D>>,
 }
 
 /// A fluid particle's PPE source sums (`crate::sources`): the first-order term of the

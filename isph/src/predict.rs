@@ -25,27 +25,23 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         // Morris et al. (1997) with rho = rho0: m_j nu (2 / rho0) = 2 nu V_j; the pair factor
         // without the neighbour's volume is shared by both particles.
         let factor = |r: f64| laplacian_factor(2.0, k.f_ij(r), r * r, eta2);
-        let sums = &mut self.sweeps.vectors;
-        sums.clear();
-        sums.resize(f.len(), Vector::zeros());
-        if viscous {
-            fl.par_pair_sweep(
+        let sums = viscous.then(|| {
+            self.sweeps.vectors.sweep(
+                fl,
                 &f.x,
                 support,
-                sums,
-                &mut self.sweeps.vector_shares,
+                |_| Vector::zeros(),
                 |acc, i, j, _, r| {
                     let dv = (f.v[i] - f.v[j]) * factor(r);
                     (acc + dv * f.vol[j], -dv * f.vol[i])
                 },
                 |o, share| *o += share,
-            );
-        }
-        let sums = &*sums;
+            )
+        });
         par_gather(&mut self.u_star, |i, out| {
             let vi = f.v[i];
             let mut a = g;
-            if viscous {
+            if let Some(sums) = sums {
                 let mut lap = sums[i];
                 if wall_visc {
                     let xi = f.x[i];

@@ -281,14 +281,11 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             kernel: false,
         };
         let no_v = Vector::<D>::zeros();
-        let sums = &mut self.sweeps.gradients;
-        sums.clear();
-        sums.resize(f.len(), RawGradients::zero());
-        fl.par_pair_sweep(
+        let sums = self.sweeps.gradients.sweep(
+            fl,
             &f.x,
             support,
-            sums,
-            &mut self.sweeps.gradient_shares,
+            |_| RawGradients::zero(),
             |mut acc: RawGradients<D>, i, j, d, r| {
                 if r <= 0.0 {
                     return (acc, RawGradients::zero());
@@ -300,7 +297,6 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             },
             |o, share| o.add(&share, set),
         );
-        let sums = &*sums;
         par_gather(out, |i, out| {
             let mut acc = sums[i];
             if has_walls {

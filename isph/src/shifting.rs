@@ -37,14 +37,11 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         // The concentration-gradient weight without the neighbour's volume, shared by both
         // particles of a pair.
         let weight = |r: f64| k.f_ij(r) * anti_clustering_weight(k.w(r) / w_dx);
-        let sums = &mut self.sweeps.vectors;
-        sums.clear();
-        sums.resize(f.len(), Vector::zeros());
-        fl.par_pair_sweep(
+        let sums = self.sweeps.vectors.sweep(
+            fl,
             &f.x,
             support,
-            sums,
-            &mut self.sweeps.vector_shares,
+            |_| Vector::zeros(),
             |acc, i, j, d, r| {
                 if r <= 0.0 {
                     return (acc, Vector::zeros());
@@ -54,7 +51,6 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             },
             |o, share| *o += share,
         );
-        let sums = &*sums;
         par_gather(&mut self.shift, |i, out| {
             let xi = f.x[i];
             let mut c = sums[i];

@@ -71,17 +71,15 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         // The fluid pairs in one symmetric sweep: each factor once, the neighbour's volume
         // applied for each side; the kernel sum (where the source reads it) starts from the
         // particle's own term.
-        let sums = &mut self.sweeps.sources;
-        sums.clear();
-        sums.extend(f.vol.iter().map(|&v| SourceSums {
-            kernel: v * k.w(0.0),
-            ..SourceSums::default()
-        }));
-        fl.par_pair_sweep(
+        let own_kernel = if need_sigma { k.w(0.0) } else { 0.0 };
+        let sums = self.sweeps.sources.sweep(
+            fl,
             &f.x,
             support,
-            sums,
-            &mut self.sweeps.source_shares,
+            |i| SourceSums {
+                kernel: f.vol[i] * own_kernel,
+                ..SourceSums::default()
+            },
             |mut acc: SourceSums<D>, i, j, d, r| {
                 let (vi, vj) = (f.vol[i], f.vol[j]);
                 let mut share = SourceSums::default();
@@ -105,7 +103,6 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             },
             |o, share| o.add(&share),
         );
-        let sums = &*sums;
         par_gather(&mut self.source, |i, out| {
             let xi = f.x[i];
             let ui = us[i];

@@ -28,6 +28,46 @@ impl<T> Default for PairShares<T> {
     }
 }
 
+/// The sums of a symmetric pair sweep, one per particle, with the shares it keeps for later
+/// blocks: the buffers of one pass, kept between steps ([`PairSums::sweep`]).
+#[derive(Clone, Debug)]
+pub struct PairSums<A, T> {
+    sums: Vec<A>,
+    shares: PairShares<T>,
+}
+
+impl<A, T> Default for PairSums<A, T> {
+    fn default() -> Self {
+        Self {
+            sums: Vec::new(),
+            shares: PairShares::default(),
+        }
+    }
+}
+
+impl<A: Copy + Send, T: Copy + Send + Sync> PairSums<A, T> {
+    /// [`CellList::par_pair_sweep`] over the `xs.len()` particles of `list`, each starting
+    /// from `start(i)` (its own terms, or zero); returns the full sums.
+    pub fn sweep<const D: usize, P, S>(
+        &mut self,
+        list: &CellList<D>,
+        xs: &[Vector<D>],
+        radius: f64,
+        start: impl Fn(usize) -> A,
+        pair: P,
+        add: S,
+    ) -> &[A]
+    where
+        P: Fn(A, usize, usize, Vector<D>, f64) -> (A, T) + Sync,
+        S: Fn(&mut A, T) + Sync,
+    {
+        self.sums.clear();
+        self.sums.extend((0..xs.len()).map(start));
+        list.par_pair_sweep(xs, radius, &mut self.sums, &mut self.shares, pair, add);
+        &self.sums
+    }
+}
+
 /// Particles per block of a sweep over `n` particles: about sixteen blocks (two to eight
 /// cell rows at the resolutions of the cases), at least 512 particles each.
 pub fn block_len(n: usize) -> usize {

@@ -9,7 +9,7 @@ use crate::method::Wcsph;
 use crate::options::DeltaForm;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
-use sph_core::pairs::PairShares;
+use sph_core::pairs::PairSums;
 use sph_core::terms::free_surface::{min_eigenvalue, LAMBDA_NEAR};
 use sph_core::terms::gradient::{
     renormalise_vector_with, renormalise_with, GradientSet, Mat, RawGradients,
@@ -46,8 +46,7 @@ impl<const D: usize> Default for Geometry<D> {
 /// The geometry pass's buffers, kept between evaluations.
 #[derive(Default)]
 pub(crate) struct GeometryScratch<const D: usize> {
-    sums: Vec<RawGradients<D>>,
-    shares: PairShares<RawGradients<D>>,
+    sums: PairSums<RawGradients<D>, RawGradients<D>>,
 }
 
 impl<K: KernelShape, const D: usize> Wcsph<K, D> {
@@ -101,18 +100,14 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             let share = s.add_pair(set, &grad, &d, p.vol, q.vol, q.rho - p.rho, &(q.v - p.v));
             (s, share)
         };
-        let scratch = &mut self.geometry_scratch;
-        scratch.sums.clear();
-        scratch.sums.resize(f.len(), RawGradients::zero());
-        fl.par_pair_sweep(
+        let sums = self.geometry_scratch.sums.sweep(
+            fl,
             &f.x,
             support,
-            &mut scratch.sums,
-            &mut scratch.shares,
+            |_| RawGradients::zero(),
             fluid_pair,
             |o, share| o.add(&share, set),
         );
-        let sums = &scratch.sums;
         par_gather(&mut self.geometry, |i, out| {
             let xi = f.x[i];
             let fluid = sums[i];
