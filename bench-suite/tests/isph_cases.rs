@@ -31,8 +31,8 @@ struct KnownBlowUp {
 }
 
 /// The known isph blow-ups at these resolutions: none since the scan of the free surface
-/// (dam-break-impact runs to its end at N = 10; at N = 16-40 it still stops at the speed
-/// bound, t = 0.9-1.3 s: README).
+/// (dam-break-impact runs to its end at N = 10, 16 and 40; at N = 20 a splash particle still
+/// leaves the domain at t = 1.36 s: README).
 const KNOWN_BLOW_UPS: &[KnownBlowUp] = &[];
 
 fn run_isph(case: &str, resolution: usize, t_end: Option<f64>) -> RunSummary {
@@ -219,4 +219,27 @@ fn the_dam_break_pressure_is_no_noisier_than_three_times_wcsph() {
     let (isph, wcsph) = (noise("isph"), noise("wcsph"));
     assert!(isph.is_finite() && wcsph > 0.0);
     assert!(isph < 3.0 * wcsph, "isph {isph} against wcsph {wcsph}");
+}
+
+/// Issue 14, the cause of isph's lid-cavity error: the shifting never moved a particle towards
+/// a wall, so a gap that opened between the fluid and a wall stayed, and the particle volumes
+/// drifted in the recirculation. Now a particle may move towards a wall while it stays a
+/// spacing from the wall particles. re = 100, N = 30: u / v centreline RMS 0.044 / 0.035
+/// before, 0.022 / 0.0091 after (N = 50: 0.029 / 0.041 before, 0.0055 / 0.0073 after).
+#[test]
+fn the_lid_cavity_centrelines_follow_ghia() {
+    let s = run_isph("lid-cavity", 30, None);
+    assert_stable_with_finite_metrics(&s);
+    let (u, v) = (s.errors["u_centreline_rms"], s.errors["v_centreline_rms"]);
+    assert!(u < 0.03 && v < 0.02, "u {u}, v {v}");
+}
+
+/// Issue 14: dam-break-impact blew up at every resolution from 16 to 40 (N = 16 at t = 1.25 s,
+/// a particle thrown out of the tank), from particles beside the floor taken for a free surface
+/// (their normal pointed into the floor, where the scan found no fluid) and gaps at the walls
+/// that the shifting could not close. N = 16 now runs to its end (about 3 s).
+#[test]
+fn the_dam_break_impact_runs_to_its_end() {
+    let s = run_isph("dam-break-impact", 16, None);
+    assert_stable_with_finite_metrics(&s);
 }

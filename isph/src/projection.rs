@@ -16,7 +16,7 @@ use crate::ppe::{assemble, Ppe, PpeInput, Role};
 use sph_core::boundary::WallSlip;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
-use sph_core::terms::free_surface::{mark_free_surface, position_divergence};
+use sph_core::terms::free_surface::{mark_free_surface, position_divergence, ScanWalls};
 use sph_core::terms::gradient::{renormalise_guarded, GradientSet, RawGradients};
 use sph_core::terms::wall_normals::estimate_wall_normals;
 use sph_core::{KernelShape, SolverError, Vector};
@@ -71,19 +71,22 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             frame.timed("walls", |frame| self.walls_pass(frame));
         }
         frame.timed("predict", |frame| self.predict(frame, dt));
+        let scan = frame.free_surface && self.opts.surface_detection == SurfaceDetection::Scan;
+        let scan_walls = frame.has_walls && scan;
         if frame.has_walls && self.opts.wall_flux {
             let g = frame.accel.unwrap_or_else(Vector::zeros) * dt;
             self.u_adv.clear();
             self.u_adv.extend(self.u_star.iter().map(|u| u - g));
-            if !self.normals_given {
-                estimate_wall_normals(
-                    &frame.kernel,
-                    &frame.walls.x,
-                    &frame.fluid.x,
-                    &frame.fluid_list,
-                    &mut self.wall_normal,
-                );
-            }
+        }
+        // The wall normals serve the wall flux, the scan and the shifting at a free surface.
+        if frame.has_walls && (self.opts.wall_flux || frame.free_surface) && !self.normals_given {
+            estimate_wall_normals(
+                &frame.kernel,
+                &frame.walls.x,
+                &frame.fluid.x,
+                &frame.fluid_list,
+                &mut self.wall_normal,
+            );
         }
         if frame.free_surface {
             frame.timed("free_surface", |frame| {
@@ -104,6 +107,11 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                         &self.surface,
                         &frame.fluid.x,
                         &frame.fluid_list,
+                        scan_walls.then_some(ScanWalls {
+                            x: &frame.walls.x,
+                            list: &frame.wall_list,
+                            normals: &self.wall_normal,
+                        }),
                         &mut self.on_surface,
                     ),
                     SurfaceDetection::Divergence => {

@@ -10,7 +10,7 @@ use crate::method::Isph;
 use sph_core::boundary::WallSlip;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
-use sph_core::terms::free_surface::NEAR_FRACTION;
+use sph_core::terms::free_surface::{wall_fills_scan_region, ScanWalls, NEAR_FRACTION};
 use sph_core::terms::gradient::{vector_gradient, Mat, Sets};
 use sph_core::terms::shifting::{
     anti_clustering_weight, cap_length, free_surface_rule, shift_speed,
@@ -34,6 +34,12 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let free_surface = frame.free_surface;
         let near = NEAR_FRACTION * D as f64;
         let on_surface = &self.on_surface;
+        // The wall normals (`project` keeps them with a free surface).
+        let scan_walls = (has_walls && free_surface).then_some(ScanWalls {
+            x: &w.x,
+            list: wl,
+            normals: &self.wall_normal,
+        });
         // The concentration-gradient weight without the neighbour's volume, shared by both
         // particles of a pair.
         let weight = |r: f64| k.f_ij(r) * anti_clustering_weight(k.w(r) / w_dx);
@@ -54,28 +60,45 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         par_gather(&mut self.shift, |i, out| {
             let xi = f.x[i];
             let mut c = sums[i];
-            // Direction away from the walls (zero without wall neighbours).
+            // Direction away from the walls (zero without wall neighbours) and the distance
+            // to the nearest wall particle.
             let mut away = Vector::<D>::zeros();
+            let mut nearest = f64::INFINITY;
             if has_walls {
-                (c, away) = wl.fold_neighbours(&xi, &w.x, support, (c, away), |(c, a), j, d, r| {
-                    if r <= 0.0 {
-                        return (c, a);
-                    }
-                    let vol = w.vol[j];
-                    (c + d * (vol * weight(r)), a + d * (vol * k.w(r)))
-                });
+                (c, away, nearest) = wl.fold_neighbours(
+                    &xi,
+                    &w.x,
+                    support,
+                    (c, away, nearest),
+                    |(c, a, m), j, d, r| {
+                        if r <= 0.0 {
+                            return (c, a, m);
+                        }
+                        let vol = w.vol[j];
+                        (c + d * (vol * weight(r)), a + d * (vol * k.w(r)), m.min(r))
+                    },
+                );
             }
             let mut s = -c * coef;
-            if free_surface && surf[i].div_r < near {
+            // A support cut by a gap at a wall (its normal points into the wall) is no free
+            // surface: the shift may close the gap.
+            if free_surface
+                && surf[i].div_r < near
+                && (on_surface[i]
+                    || !scan_walls
+                        .is_some_and(|sw| wall_fills_scan_region(k, &xi, &surf[i].normal, sw)))
+            {
                 s = free_surface_rule(s, &surf[i].normal, on_surface[i]);
             }
-            // Never towards a wall (the free-surface tangent at a wall corner points into it).
+            // Towards a wall only while the particle stays a spacing from the wall particles
+            // (the free-surface tangent at a wall corner points into the wall).
             let an = away.norm();
             if an > 0.0 {
                 let nw = away / an;
                 let into = s.dot(&nw);
-                if into < 0.0 {
-                    s -= nw * into;
+                let room = (nearest - frame.dx).max(0.0);
+                if into < -room {
+                    s -= nw * (into + room);
                 }
             }
             *out = cap_length(s, max_shift);

@@ -139,12 +139,62 @@ pub fn position_divergence<K: KernelShape, const D: usize>(
     });
 }
 
+/// The walls as the scan test sees them: positions, their cell list and their unit normals
+/// into the fluid (zero where unknown).
+#[derive(Clone, Copy)]
+pub struct ScanWalls<'a, const D: usize> {
+    /// Wall positions.
+    pub x: &'a [Vector<D>],
+    /// Cell list of the walls.
+    pub list: &'a CellList<D>,
+    /// Unit normals into the fluid (zero where unknown: such a wall particle is not counted).
+    pub normals: &'a [Vector<D>],
+}
+
+/// A wall particle fills the scan region of a particle whose outward normal `n` points into
+/// it: `n . n_w` below this (the normal within 60 degrees of the wall's inward normal
+/// reversed). A wall beside the particle (`n` along the wall, as at the corner where the
+/// free surface meets a side wall rising above it) leaves its region open to the air.
+pub const WALL_FACING: f64 = -0.5;
+
+/// Whether `x_j` lies in the scan region of the particle at `xi` with outward unit `normal`
+/// (`d = xi - x_j`, `r = |d|`).
+#[inline]
+fn in_scan_region<const D: usize>(normal: &Vector<D>, h: f64, d: &Vector<D>, r: f64) -> bool {
+    // `x_j - T = -d - h n`.
+    let to_t = -d - normal * h;
+    if r >= std::f64::consts::SQRT_2 * h {
+        to_t.norm() < h
+    } else {
+        let a = to_t.dot(normal);
+        a.abs() + (to_t - normal * a).norm() < h
+    }
+}
+
 /// Marrone et al. (2010)'s scan test: whether no fluid neighbour lies in the region outside
 /// particle `xi` along its outward unit `normal`, that is (with `T = xi + h n`) no neighbour
 /// `j` with `|x_j - xi| >= sqrt(2) h` and `|x_j - T| < h`, nor one closer than `sqrt(2) h` in
 /// the cone about `T`: `|n . (x_j - T)| + |(x_j - T)_tangential| < h` (a square turned by 45
 /// degrees in 2D). `h` is the kernel's smoothing length; the region lies within `2 h`.
+/// With `walls`, a wall particle in the region that the normal points into
+/// (`n . n_w <` [`WALL_FACING`]) fills it too: a particle beside a wall whose disordered
+/// neighbourhood tilts its normal into the wall is not on a free surface (measured:
+/// dam-break-impact at N = 40, dozens of particles of the first row under 0.2-0.4 m of water
+/// marked as surface, their pressure set to zero, from the start of the run).
 pub fn scan_region_is_empty<K: KernelShape, const D: usize>(
+    kernel: &Kernel<K, D>,
+    xi: &Vector<D>,
+    normal: &Vector<D>,
+    fluid_x: &[Vector<D>],
+    fluid_list: &CellList<D>,
+    walls: Option<ScanWalls<'_, D>>,
+) -> bool {
+    !fluid_in_scan_region(kernel, xi, normal, fluid_x, fluid_list)
+        && !walls.is_some_and(|w| wall_fills_scan_region(kernel, xi, normal, w))
+}
+
+/// Whether a fluid particle lies in the scan region of the particle at `xi`.
+fn fluid_in_scan_region<K: KernelShape, const D: usize>(
     kernel: &Kernel<K, D>,
     xi: &Vector<D>,
     normal: &Vector<D>,
@@ -152,27 +202,37 @@ pub fn scan_region_is_empty<K: KernelShape, const D: usize>(
     fluid_list: &CellList<D>,
 ) -> bool {
     let h = kernel.h;
-    let near = std::f64::consts::SQRT_2 * h;
     let radius = (2.0 * h).min(kernel.support());
-    fluid_list.fold_neighbours(xi, fluid_x, radius, true, |empty, _, d, r| {
-        if !empty || r <= 0.0 {
-            return empty;
-        }
-        // `d = xi - x_j`, so `x_j - T = -d - h n`.
-        let to_t = -d - normal * h;
-        let inside = if r >= near {
-            to_t.norm() < h
-        } else {
-            let a = to_t.dot(normal);
-            a.abs() + (to_t - normal * a).norm() < h
-        };
-        !inside
+    fluid_list.fold_neighbours(xi, fluid_x, radius, false, |found, _, d, r| {
+        found || (r > 0.0 && in_scan_region(normal, h, &d, r))
     })
+}
+
+/// Whether a wall particle that the normal points into lies in the scan region of the
+/// particle at `xi` (`n . n_w <` [`WALL_FACING`]): the support is cut by a gap at a wall, not
+/// by a free surface.
+pub fn wall_fills_scan_region<K: KernelShape, const D: usize>(
+    kernel: &Kernel<K, D>,
+    xi: &Vector<D>,
+    normal: &Vector<D>,
+    walls: ScanWalls<'_, D>,
+) -> bool {
+    let h = kernel.h;
+    let radius = (2.0 * h).min(kernel.support());
+    walls
+        .list
+        .fold_neighbours(xi, walls.x, radius, false, |found, j, d, r| {
+            found
+                || (r > 0.0
+                    && normal.dot(&walls.normals[j]) < WALL_FACING
+                    && in_scan_region(normal, h, &d, r))
+        })
 }
 
 /// Marks the free-surface particles: where `div r` is below `threshold` times `D` (Lee et al.
 /// 2008), and also where it is below [`NEAR_FRACTION`] of `D` (a cut support) and the scan
-/// region outside the particle is empty (Marrone et al. 2010). The threshold alone misses a
+/// region outside the particle is empty (Marrone et al. 2010; walls that the normal points
+/// into fill it, [`scan_region_is_empty`]). The threshold alone misses a
 /// jittered corner whose walls fill part of the missing support; the scan alone (as Marrone
 /// et al. use it, to filter the threshold's set) leaves a particle whose support is cut but
 /// whose scan region holds one protruding neighbour inside the fluid, and a projection method
@@ -183,6 +243,7 @@ pub fn mark_free_surface<K: KernelShape, const D: usize>(
     indicator: &[SurfaceIndicator<D>],
     fluid_x: &[Vector<D>],
     fluid_list: &CellList<D>,
+    walls: Option<ScanWalls<'_, D>>,
     out: &mut [bool],
 ) {
     let threshold = threshold * D as f64;
@@ -190,7 +251,14 @@ pub fn mark_free_surface<K: KernelShape, const D: usize>(
         let s = &indicator[i];
         *out = s.div_r < threshold
             || (s.normal != Vector::<D>::zeros()
-                && scan_region_is_empty(kernel, &fluid_x[i], &s.normal, fluid_x, fluid_list));
+                && scan_region_is_empty(
+                    kernel,
+                    &fluid_x[i],
+                    &s.normal,
+                    fluid_x,
+                    fluid_list,
+                    walls,
+                ));
     });
 }
 
@@ -265,6 +333,18 @@ mod tests {
         walls: &[Vector<2>],
         vol: f64,
     ) -> (Vec<SurfaceIndicator<2>>, Vec<bool>) {
+        detect_with(k, domain, xs, walls, vol, true)
+    }
+
+    /// [`detect`], the walls left out of the scan when `scan_walls` is false.
+    fn detect_with(
+        k: &Kernel<WendlandC2, 2>,
+        domain: (Vector<2>, Vector<2>),
+        xs: &[Vector<2>],
+        walls: &[Vector<2>],
+        vol: f64,
+        scan_walls: bool,
+    ) -> (Vec<SurfaceIndicator<2>>, Vec<bool>) {
         let spec =
             crate::neighbours::GridSpec::new(domain.0, domain.1, k.support(), [false; 2]).unwrap();
         let mut list = CellList::new(spec.clone());
@@ -276,8 +356,21 @@ mod tests {
         position_divergence(
             k, xs, &fluid_vol, &list, walls, &wall_vol, &wall_list, &mut ind,
         );
+        // The tanks' walls stand outside x in [0, 0.6], y >= 0; their normals as a scene
+        // built from boxes carries them.
+        let (box_lo, box_hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 1e3));
+        let normals: Vec<Vector<2>> = walls
+            .iter()
+            .map(|w| crate::geometry::box_wall_normal(w, &box_lo, &box_hi))
+            .collect();
+        let scan_walls_set = ScanWalls {
+            x: walls,
+            list: &wall_list,
+            normals: &normals,
+        };
         let mut marked = vec![false; xs.len()];
-        mark_free_surface(k, 0.75, &ind, xs, &list, &mut marked);
+        let scan_walls = scan_walls.then_some(scan_walls_set);
+        mark_free_surface(k, 0.75, &ind, xs, &list, scan_walls, &mut marked);
         (ind, marked)
     }
 
@@ -340,5 +433,41 @@ mod tests {
         // What the scan is for: a threshold on div r alone (0.75 D) misses jittered top corners,
         // whose walls above the water fill part of the missing support (div r 1.50-1.54 there).
         assert!(threshold_wrong > 0);
+    }
+
+    #[test]
+    fn water_lifted_off_the_floor_is_not_taken_for_a_free_surface_at_the_floor() {
+        // The tank of the test above, the water lifted by 0.6 spacings: the first row's
+        // support is cut (div r 1.62-1.76, below 0.95 D) and its normal points down, into the
+        // floor, where no fluid lies. The floor fills that scan region; a scan of the fluid
+        // alone marks the whole row (30 particles).
+        let dx = 0.02;
+        let k = Kernel::<WendlandC2, 2>::new(1.5 * dx);
+        let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 0.4));
+        let domain = (Vector::<2>::new(-0.2, -0.2), Vector::<2>::new(0.8, 0.8));
+        let (lattice_x, _, _) = lattice(lo, hi, dx, &k, domain);
+        let mut xs = lattice_x.clone();
+        let t = 3.0 * dx;
+        let walls: Vec<Vector<2>> =
+            lattice_box(Vector::<2>::new(-t, -t), Vector::<2>::new(0.6 + t, 0.6), dx)
+                .into_iter()
+                .filter(|x| x[0] < 0.0 || x[0] > 0.6 || x[1] < 0.0)
+                .collect();
+        let lifted: Vec<usize> = (0..xs.len()).filter(|&i| xs[i][1] < dx).collect();
+        for x in &mut xs {
+            x[1] += 0.6 * dx;
+        }
+        let (ind, marked) = detect(&k, domain, &xs, &walls, dx * dx);
+        let (_, fluid_only) = detect_with(&k, domain, &xs, &walls, dx * dx, false);
+        let top = |x: &Vector<2>| x[1] > hi[1] - dx;
+        for (i, x) in lattice_x.iter().enumerate() {
+            assert_eq!(marked[i], top(x), "site {x:?}: div r {}", ind[i].div_r);
+        }
+        // Without the walls in the scan the lifted particles are taken for a free surface.
+        let wrong = lifted.iter().filter(|&&i| fluid_only[i]).count();
+        assert_eq!(wrong, lifted.len());
+        for &i in &lifted {
+            assert!(ind[i].normal[1] < -0.9, "{:?}", ind[i].normal);
+        }
     }
 }
