@@ -31,8 +31,7 @@ struct KnownBlowUp {
 }
 
 /// The known isph blow-ups at these resolutions: none since the scan of the free surface
-/// (dam-break-impact runs to its end at N = 10, 16 and 40; at N = 20 a splash particle still
-/// leaves the domain at t = 1.36 s: README).
+/// (dam-break-impact runs to its end at N = 10 to 40 since the wall-gap fix: README).
 const KNOWN_BLOW_UPS: &[KnownBlowUp] = &[];
 
 fn run_isph(case: &str, resolution: usize, t_end: Option<f64>) -> RunSummary {
@@ -237,7 +236,8 @@ fn the_lid_cavity_centrelines_follow_ghia() {
 /// Issue 14: dam-break-impact blew up at every resolution from 16 to 40 (N = 16 at t = 1.25 s,
 /// a particle thrown out of the tank), from particles beside the floor taken for a free surface
 /// (their normal pointed into the floor, where the scan found no fluid) and gaps at the walls
-/// that the shifting could not close. N = 16 now runs to its end (about 3 s).
+/// that the shifting could not close. N = 16 now runs to its end (about 3 s; also N = 20, 30
+/// and 40).
 #[test]
 fn the_dam_break_impact_runs_to_its_end() {
     let s = run_isph("dam-break-impact", 16, None);

@@ -80,23 +80,28 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                 );
             }
             let mut s = -c * coef;
-            // A support cut by a gap at a wall (its normal points into the wall) is no free
-            // surface: the shift may close the gap.
-            if free_surface
+            // Near the free surface the shift keeps to the surface; a support cut by a gap at
+            // a wall (its normal points into the wall) is no free surface.
+            let at_surface = free_surface
                 && surf[i].div_r < near
                 && (on_surface[i]
                     || !scan_walls
-                        .is_some_and(|sw| wall_fills_scan_region(k, &xi, &surf[i].normal, sw)))
-            {
+                        .is_some_and(|sw| wall_fills_scan_region(k, &xi, &surf[i].normal, sw)));
+            if at_surface {
                 s = free_surface_rule(s, &surf[i].normal, on_surface[i]);
             }
-            // Towards a wall only while the particle stays a spacing from the wall particles
-            // (the free-surface tangent at a wall corner points into the wall).
+            // Towards a wall only while the particle stays a spacing from the wall particles,
+            // so that a gap between the fluid and a wall closes; never at the free surface
+            // (its tangent at a wall corner points into the wall).
             let an = away.norm();
             if an > 0.0 {
                 let nw = away / an;
                 let into = s.dot(&nw);
-                let room = (nearest - frame.dx).max(0.0);
+                let room = if at_surface {
+                    0.0
+                } else {
+                    (nearest - frame.dx).max(0.0)
+                };
                 if into < -room {
                     s -= nw * (into + room);
                 }
