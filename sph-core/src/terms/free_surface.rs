@@ -398,26 +398,51 @@ mod tests {
         }
     }
 
-    #[test]
-    fn in_a_walled_tank_the_scan_marks_the_top_row_and_its_jittered_corners() {
-        // Water [0, 0.6] x [0, 0.4] in a tank of three wall layers whose sides rise to 0.6.
-        let dx = 0.02;
-        let k = Kernel::<WendlandC2, 2>::new(1.5 * dx);
-        let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 0.4));
-        let domain = (Vector::<2>::new(-0.2, -0.2), Vector::<2>::new(0.8, 0.8));
-        let (lattice_x, _, _) = lattice(lo, hi, dx, &k, domain);
-        let t = 3.0 * dx;
-        let walls: Vec<Vector<2>> =
-            lattice_box(Vector::<2>::new(-t, -t), Vector::<2>::new(0.6 + t, 0.6), dx)
+    /// Water [0, 0.6] x [0, 0.4] on a lattice of spacing 0.02 in a tank of three wall layers
+    /// whose sides rise to 0.6.
+    struct WalledTank {
+        dx: f64,
+        kernel: Kernel<WendlandC2, 2>,
+        hi: Vector<2>,
+        domain: (Vector<2>, Vector<2>),
+        lattice_x: Vec<Vector<2>>,
+        walls: Vec<Vector<2>>,
+    }
+
+    impl WalledTank {
+        fn new() -> Self {
+            let dx = 0.02;
+            let kernel = Kernel::<WendlandC2, 2>::new(1.5 * dx);
+            let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 0.4));
+            let domain = (Vector::<2>::new(-0.2, -0.2), Vector::<2>::new(0.8, 0.8));
+            let (lattice_x, _, _) = lattice(lo, hi, dx, &kernel, domain);
+            let t = 3.0 * dx;
+            let walls = lattice_box(Vector::<2>::new(-t, -t), Vector::<2>::new(0.6 + t, 0.6), dx)
                 .into_iter()
                 .filter(|x| x[0] < 0.0 || x[0] > 0.6 || x[1] < 0.0)
                 .collect();
+            WalledTank {
+                dx,
+                kernel,
+                hi,
+                domain,
+                lattice_x,
+                walls,
+            }
+        }
+    }
+
+    #[test]
+    fn in_a_walled_tank_the_scan_marks_the_top_row_and_its_jittered_corners() {
+        let tank = WalledTank::new();
+        let (dx, k, hi, domain) = (tank.dx, &tank.kernel, tank.hi, tank.domain);
+        let (lattice_x, walls) = (&tank.lattice_x, &tank.walls);
         let top = |x: &Vector<2>| x[1] > hi[1] - dx;
         let mut seed = 777_u64;
         let mut threshold_wrong = 0;
         for jitter in [0.0, 0.1, 0.2, 0.3] {
-            let xs = jittered(&lattice_x, jitter, dx, &mut seed);
-            let (ind, marked) = detect(&k, domain, &xs, &walls, dx * dx);
+            let xs = jittered(lattice_x, jitter, dx, &mut seed);
+            let (ind, marked) = detect(k, domain, &xs, walls, dx * dx);
             for (i, x) in lattice_x.iter().enumerate() {
                 assert_eq!(
                     marked[i],
@@ -441,24 +466,16 @@ mod tests {
         // support is cut (div r 1.62-1.76, below 0.95 D) and its normal points down, into the
         // floor, where no fluid lies. The floor fills that scan region; a scan of the fluid
         // alone marks the whole row (30 particles).
-        let dx = 0.02;
-        let k = Kernel::<WendlandC2, 2>::new(1.5 * dx);
-        let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 0.4));
-        let domain = (Vector::<2>::new(-0.2, -0.2), Vector::<2>::new(0.8, 0.8));
-        let (lattice_x, _, _) = lattice(lo, hi, dx, &k, domain);
+        let tank = WalledTank::new();
+        let (dx, k, hi, domain) = (tank.dx, &tank.kernel, tank.hi, tank.domain);
+        let (lattice_x, walls) = (&tank.lattice_x, &tank.walls);
         let mut xs = lattice_x.clone();
-        let t = 3.0 * dx;
-        let walls: Vec<Vector<2>> =
-            lattice_box(Vector::<2>::new(-t, -t), Vector::<2>::new(0.6 + t, 0.6), dx)
-                .into_iter()
-                .filter(|x| x[0] < 0.0 || x[0] > 0.6 || x[1] < 0.0)
-                .collect();
         let lifted: Vec<usize> = (0..xs.len()).filter(|&i| xs[i][1] < dx).collect();
         for x in &mut xs {
             x[1] += 0.6 * dx;
         }
-        let (ind, marked) = detect(&k, domain, &xs, &walls, dx * dx);
-        let (_, fluid_only) = detect_with(&k, domain, &xs, &walls, dx * dx, false);
+        let (ind, marked) = detect(k, domain, &xs, walls, dx * dx);
+        let (_, fluid_only) = detect_with(k, domain, &xs, walls, dx * dx, false);
         let top = |x: &Vector<2>| x[1] > hi[1] - dx;
         for (i, x) in lattice_x.iter().enumerate() {
             assert_eq!(marked[i], top(x), "site {x:?}: div r {}", ind[i].div_r);
