@@ -106,6 +106,9 @@ pub struct Isph<K: KernelShape, const D: usize> {
     pub(crate) opts: IsphOptions,
     /// Kernel sum `sum_j V_j W_ij` of a particle inside a full lattice (density source).
     pub(crate) sigma0: f64,
+    /// The fluid weight sum of a full lattice (`crate::ppe::lattice_pair_weight_sum`), the
+    /// scale of the wall-wetting thresholds.
+    pub(crate) wet_scale: f64,
     pub(crate) eta2: f64,
     pub(crate) limits: StepLimits,
     pub(crate) linear: Box<dyn LinearSolver>,
@@ -134,6 +137,8 @@ pub struct Isph<K: KernelShape, const D: usize> {
     pub(crate) grad_p: Vec<Vector<D>>,
     /// Walls above the free surface this step (see `dry_walls`).
     pub(crate) dry: Vec<bool>,
+    /// Walls that passed the weight test of `dry_walls` this step.
+    pub(crate) wet: Vec<bool>,
     /// Sums and cross-block shares of the symmetric fluid pair sweeps, kept between steps.
     pub(crate) sweeps: SweepScratch<D>,
     pub(crate) stats: PpeStats,
@@ -169,6 +174,8 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             },
             eta2: eta2(h),
             sigma0: lattice_kernel_sum(&frame.kernel, scene.dx),
+            wet: Vec::new(),
+            wet_scale: crate::ppe::lattice_pair_weight_sum(&frame.kernel, scene.dx, eta2(h)),
             linear: opts.solver.build(opts.tol, opts.max_iter),
             u_star: vec![Vector::zeros(); n],
             u_adv: Vec::new(),

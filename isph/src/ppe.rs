@@ -59,6 +59,37 @@ pub struct PpeInput<'a, K: KernelShape, const D: usize> {
     pub wall_flux: Option<WallFlux<'a, D>>,
 }
 
+/// `sum_j V K_ij` over the neighbours of a particle in a full lattice of spacing `dx` (the
+/// diagonal of a fluid row in a full support): the scale of the wall-wetting thresholds (`crate::walls`).
+pub fn lattice_pair_weight_sum<K: KernelShape, const D: usize>(
+    k: &Kernel<K, D>,
+    dx: f64,
+    eta2: f64,
+) -> f64 {
+    let m = (k.support() / dx).ceil() as i64;
+    let vol = dx.powi(D as i32);
+    let mut idx = [-m; D];
+    let mut s = 0.0;
+    loop {
+        let r = Vector::<D>::from_fn(|a, _| idx[a] as f64 * dx).norm();
+        if r > 0.0 && r < k.support() {
+            s += vol * pair_weight(k, r, eta2);
+        }
+        let mut a = 0;
+        loop {
+            if a == D {
+                return s;
+            }
+            idx[a] += 1;
+            if idx[a] <= m {
+                break;
+            }
+            idx[a] = -m;
+            a += 1;
+        }
+    }
+}
+
 /// The velocity part of the projection's wall condition,
 /// `dp/dn = rho0 (g - a_w) . n + (rho0 / dt) (u_f - u_w) . n`: the pressure a wall needs to
 /// stop, in one step, the fluid that moves towards it. Without it the wall pressure is the
@@ -103,7 +134,11 @@ const ASSEMBLY_BLOCK: usize = 256;
 
 /// The pair weight `K_ij = -2 (dW/dr / r) r^2 / (r^2 + eta^2)` (positive).
 #[inline(always)]
-fn pair_weight<K: KernelShape, const D: usize>(k: &Kernel<K, D>, r: f64, eta2: f64) -> f64 {
+pub(crate) fn pair_weight<K: KernelShape, const D: usize>(
+    k: &Kernel<K, D>,
+    r: f64,
+    eta2: f64,
+) -> f64 {
     // The Laplacian of Morris et al. (1997), with the volume applied by the caller.
     sph_core::terms::viscosity::laplacian_factor(-2.0, k.f_ij(r), r * r, eta2)
 }

@@ -124,6 +124,13 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             });
         }
         frame.timed("ppe_sources", |frame| self.sources(frame, dt));
+        if frame.has_walls {
+            // This step's wall weight test, kept with the walls (and so checkpointed).
+            let k = frame.walls.add_scalar(crate::walls::WALL_WET, 0.0);
+            for (kept, &wet) in frame.walls.scalars[k].1.iter_mut().zip(&self.wet) {
+                *kept = f64::from(u8::from(wet));
+            }
+        }
         let ppe = frame.timed("ppe_assembly", |frame| self.assemble(frame));
         let rep = self.solve(frame, &ppe)?;
         self.record(frame, &rep, ppe.b.len());

@@ -10,6 +10,7 @@
 use crate::method::{Isph, SourceSums};
 use crate::options::{LaplacianCorrection, SourceChoice};
 use crate::ppe::Role;
+use crate::walls::WALL_WET;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
 use sph_core::terms::free_surface::NEAR_FRACTION;
@@ -34,9 +35,10 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             LaplacianCorrection::Off => false,
         };
         let everywhere = correction == LaplacianCorrection::All;
-        let mut dry = std::mem::take(&mut self.dry);
-        self.dry_walls(frame, &mut dry);
-        self.dry = dry;
+        let (mut dry, mut wet) = (std::mem::take(&mut self.dry), std::mem::take(&mut self.wet));
+        let before = frame.walls.scalar(WALL_WET).unwrap_or(&[]);
+        self.dry_walls(frame, before, &mut dry, &mut wet);
+        (self.dry, self.wet) = (dry, wet);
         let mut gl = std::mem::take(&mut self.grad_p);
         if lagged {
             gl.resize(frame.fluid.len(), Vector::zeros());
