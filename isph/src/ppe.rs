@@ -66,28 +66,13 @@ pub fn lattice_pair_weight_sum<K: KernelShape, const D: usize>(
     dx: f64,
     eta2: f64,
 ) -> f64 {
-    let m = (k.support() / dx).ceil() as i64;
-    let vol = dx.powi(D as i32);
-    let mut idx = [-m; D];
-    let mut s = 0.0;
-    loop {
-        let r = Vector::<D>::from_fn(|a, _| idx[a] as f64 * dx).norm();
+    crate::sources::lattice_sum(k, dx, |r| {
         if r > 0.0 && r < k.support() {
-            s += vol * pair_weight(k, r, eta2);
+            pair_weight(k, r, eta2)
+        } else {
+            0.0
         }
-        let mut a = 0;
-        loop {
-            if a == D {
-                return s;
-            }
-            idx[a] += 1;
-            if idx[a] <= m {
-                break;
-            }
-            idx[a] = -m;
-            a += 1;
-        }
-    }
+    })
 }
 
 /// The velocity part of the projection's wall condition,

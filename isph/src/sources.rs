@@ -192,13 +192,23 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
 
 /// `sum_j V W(|x_i - x_j|)` over a full lattice of spacing `dx` around a particle.
 pub(crate) fn lattice_kernel_sum<K: KernelShape, const D: usize>(k: &Kernel<K, D>, dx: f64) -> f64 {
+    lattice_sum(k, dx, |r| k.w(r))
+}
+
+/// `sum_j V f(|x_i - x_j|)` over a full lattice of spacing `dx` around a particle, `j = i`
+/// included (`r = 0`) and the support with a layer to spare.
+pub(crate) fn lattice_sum<K: KernelShape, const D: usize>(
+    k: &Kernel<K, D>,
+    dx: f64,
+    f: impl Fn(f64) -> f64,
+) -> f64 {
     let m = (k.support() / dx).ceil() as i64 + 1;
     let vol = dx.powi(D as i32);
     let mut idx = [-m; D];
     let mut s = 0.0;
     loop {
         let r = Vector::<D>::from_fn(|a, _| idx[a] as f64 * dx).norm();
-        s += vol * k.w(r);
+        s += vol * f(r);
         let mut a = 0;
         loop {
             if a == D {
