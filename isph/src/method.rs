@@ -139,6 +139,8 @@ pub struct Isph<K: KernelShape, const D: usize> {
     pub(crate) dry: Vec<bool>,
     /// Walls that passed the weight test of `dry_walls` this step.
     pub(crate) wet: Vec<bool>,
+    /// Scratch of `dry_walls`: (dry, passed the weight test) of each wall.
+    pub(crate) wall_flags: Vec<(bool, bool)>,
     /// Sums and cross-block shares of the symmetric fluid pair sweeps, kept between steps.
     pub(crate) sweeps: SweepScratch<D>,
     pub(crate) stats: PpeStats,
@@ -175,6 +177,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             eta2: eta2(h),
             sigma0: lattice_kernel_sum(&frame.kernel, scene.dx),
             wet: Vec::new(),
+            wall_flags: Vec::new(),
             wet_scale: crate::ppe::lattice_pair_weight_sum(&frame.kernel, scene.dx, eta2(h)),
             linear: opts.solver.build(opts.tol, opts.max_iter),
             u_star: vec![Vector::zeros(); n],

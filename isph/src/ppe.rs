@@ -53,7 +53,10 @@ pub struct PpeInput<'a, K: KernelShape, const D: usize> {
     pub wall_list: &'a CellList<D>,
     /// `rho0 (g - a_w)` for each wall particle (the Neumann gradient).
     pub wall_gradient: &'a [Vector<D>],
-    /// Walls above a free surface, left out of the system (air to the fluid); empty: none.
+    /// The walls left out of the system (air to the fluid), one entry per wall; it then
+    /// decides alone which walls are unknowns, and must leave out every wall without fluid in
+    /// its support (isph's `dry_walls` does). Empty: a wall is an unknown when some fluid
+    /// particle lies within its support.
     pub wall_dry: &'a [bool],
     /// The normal-flux part of the wall condition, when given (see [`WallFlux`]).
     pub wall_flux: Option<WallFlux<'a, D>>,
@@ -142,8 +145,10 @@ pub fn assemble<K: KernelShape, const D: usize>(inp: &PpeInput<'_, K, D>) -> Ppe
             n += 1;
         }
     }
-    // A wall is an unknown when some fluid particle lies within its support.
-    let wetted: Vec<bool> = if nw > 0 {
+    // A wall is an unknown where `wall_dry` does not leave it out, or without it when some
+    // fluid particle lies within its support.
+    let decided = inp.wall_dry.len() == nw;
+    let wetted: Vec<bool> = if nw > 0 && !decided {
         inp.wall_x
             .par_iter()
             .with_min_len(512)
@@ -156,8 +161,9 @@ pub fn assemble<K: KernelShape, const D: usize>(inp: &PpeInput<'_, K, D>) -> Ppe
         Vec::new()
     };
     let mut wall_row = vec![None; nw];
-    for (w, &wet) in wetted.iter().enumerate() {
-        if wet && !inp.wall_dry.get(w).copied().unwrap_or(false) {
+    for w in 0..nw {
+        let unknown = if decided { !inp.wall_dry[w] } else { wetted[w] };
+        if unknown {
             wall_row[w] = Some(n);
             n += 1;
         }

@@ -36,9 +36,10 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         };
         let everywhere = correction == LaplacianCorrection::All;
         let (mut dry, mut wet) = (std::mem::take(&mut self.dry), std::mem::take(&mut self.wet));
+        let mut flags = std::mem::take(&mut self.wall_flags);
         let before = frame.walls.scalar(WALL_WET).unwrap_or(&[]);
-        self.dry_walls(frame, before, &mut dry, &mut wet);
-        (self.dry, self.wet) = (dry, wet);
+        self.dry_walls(frame, before, &mut flags, &mut dry, &mut wet);
+        (self.dry, self.wet, self.wall_flags) = (dry, wet, flags);
         let mut gl = std::mem::take(&mut self.grad_p);
         if lagged {
             gl.resize(frame.fluid.len(), Vector::zeros());

@@ -53,11 +53,13 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
     ///   leaves out is below 2 % of a row's weight.
     ///
     /// `wet_before` holds the last step's weight test (1 entered, 0 not; empty: none
-    /// entered); `wet` receives this step's.
+    /// entered); `wet` receives this step's; `both` is scratch (kept by the caller, so that
+    /// the step allocates nothing).
     pub(crate) fn dry_walls(
         &self,
         frame: &Frame<K, D>,
         wet_before: &[f64],
+        both: &mut Vec<(bool, bool)>,
         dry: &mut Vec<bool>,
         wet: &mut Vec<bool>,
     ) {
@@ -80,8 +82,10 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let nw = frame.walls.len();
         dry.resize(nw, false);
         wet.resize(nw, false);
-        let mut both: Vec<(bool, bool)> = vec![(false, false); nw];
-        par_gather(&mut both, |w, o| {
+        // (dry, entered) of each wall, gathered in parallel into the caller's buffer.
+        both.clear();
+        both.resize(nw, (false, false));
+        par_gather(both, |w, o| {
             let (any, level, sum) = fl.fold_neighbours(
                 &frame.walls.x[w],
                 &f.x,
@@ -102,7 +106,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             let entered = sum >= enter || (before && sum > exit);
             *o = (!entered || (any && !level), entered);
         });
-        for (w, (d, e)) in both.into_iter().enumerate() {
+        for (w, &(d, e)) in both.iter().enumerate() {
             dry[w] = d;
             wet[w] = e;
         }
