@@ -10,7 +10,7 @@
 //! frame's `integrate`, `neighbours` (wrap) and `diagnostics` (blow-up checks).
 
 use crate::geometry::{Geometry, GeometryScratch};
-use crate::options::WcsphOptions;
+use crate::options::{DeltaForm, WcsphOptions};
 use crate::pair_state::PairState;
 use crate::rates::{Rates, RatesScratch};
 use sph_core::boundary::WallState;
@@ -48,6 +48,11 @@ pub struct Wcsph<K: KernelShape, const D: usize> {
     /// The step being taken (the transport velocity is `v + dt a_b`).
     pub(crate) dt_step: f64,
     pub(crate) wall_state: Vec<WallState<D>>,
+    /// Gravity with Fourtakas's delta term (the hydrostatic density difference it takes out;
+    /// gravity alone, a body force is not hydrostatic), else `None`.
+    pub(crate) delta_hydro: Option<Vector<D>>,
+    /// `rho / c^2` per particle, with `delta_hydro` (refilled every evaluation).
+    pub(crate) hydro_k: Vec<f64>,
     pub(crate) rates_valid: bool,
     _kernel: std::marker::PhantomData<K>,
 }
@@ -100,6 +105,9 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
                 };
                 frame.walls.len()
             ],
+            delta_hydro: (opts.delta_form == DeltaForm::Fourtakas)
+                .then(|| scene.physics.gravity.unwrap_or_else(Vector::zeros)),
+            hydro_k: Vec::new(),
             rates_valid: false,
             opts,
             _kernel: std::marker::PhantomData,

@@ -16,6 +16,11 @@ pub enum DeltaForm {
     /// Molteni & Colagrossi (2009): the plain difference term, no gradient pass; for flows
     /// without gravity or free surface.
     Molteni,
+    /// Fourtakas, Dominguez, Vacondio & Rogers (2019): the plain difference term of the
+    /// dynamic density, the hydrostatic difference `(rho / c^2) g . (x_j - x_i)` taken out
+    /// ([`crate::continuity`]), so that it vanishes at rest under gravity without a
+    /// gradient pass.
+    Fourtakas,
 }
 
 impl Choice for DeltaForm {
@@ -29,6 +34,11 @@ impl Choice for DeltaForm {
             "molteni",
             DeltaForm::Molteni,
             "Molteni & Colagrossi 2009, the plain difference term",
+        ),
+        (
+            "fourtakas",
+            DeltaForm::Fourtakas,
+            "Fourtakas et al. 2019, the difference term less its hydrostatic part (gravity)",
         ),
     ];
 }
@@ -56,7 +66,7 @@ pub mod decl {
     /// `delta_form`.
     pub const DELTA_FORM: OptionSpec = OptionSpec::choice_from_scene::<DeltaForm>(
         "delta_form",
-        "antuono with gravity or a free surface, else molteni",
+        "fourtakas with gravity, else antuono with a free surface, else molteni",
         "form of the diffusive term",
     );
     /// `alpha`.
@@ -166,8 +176,8 @@ pub struct WcsphOptions {
     pub hdx: f64,
     /// delta-SPH diffusion coefficient, 0 to switch off (`delta`).
     pub delta: f64,
-    /// Form of the diffusive term (`delta_form`; default Antuono where the scene has gravity
-    /// or a free surface, Molteni otherwise).
+    /// Form of the diffusive term (`delta_form`; default Fourtakas where the scene has
+    /// gravity, else Antuono where it has a free surface, Molteni otherwise).
     pub delta_form: DeltaForm,
     /// Monaghan artificial viscosity alpha, 0 to switch off (`alpha`).
     pub alpha: f64,
@@ -215,7 +225,9 @@ impl WcsphOptions {
     ) -> Result<Self, SolverError> {
         use decl::*;
         let viscous = scene.physics.viscosity.is_some_and(|nu| nu > 0.0);
-        let delta_form = if scene.physics.gravity.is_some() || scene.physics.free_surface {
+        let delta_form = if scene.physics.gravity.is_some() {
+            DeltaForm::Fourtakas
+        } else if scene.physics.free_surface {
             DeltaForm::Antuono
         } else {
             DeltaForm::Molteni
@@ -284,7 +296,7 @@ mod tests {
                 "kernel=gauss",
                 "cubic-spline|quintic-spline|wendland-c2|wendland-c4",
             ),
-            ("delta_form=x", "antuono|molteni"),
+            ("delta_form=x", "antuono|molteni|fourtakas"),
             ("viscous_form=x", "morris|monaghan-cleary"),
             ("integrator=euler", "pec|predictor-corrector|pc|rk2|heun"),
             ("shifting=maybe", "on|off"),

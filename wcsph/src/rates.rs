@@ -129,6 +129,11 @@ struct RatesPass<'a, K: KernelShape, const D: usize> {
     eta2_av: f64,
     delta_coef: f64,
     delta: bool,
+    /// Gravity where the delta term takes out the hydrostatic density difference
+    /// (Fourtakas et al. 2019).
+    delta_hydro: Option<Vector<D>>,
+    /// `rho / c^2` of every particle (with `delta_hydro`, else empty).
+    hydro_k: &'a [f64],
     alpha: f64,
     nu: f64,
     viscous: bool,
@@ -217,7 +222,14 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
         mine.a += force * m_j;
         share.a = -(force * m_i);
         if self.delta {
-            let flux = delta_flux(&d, p.rho, q.rho, inv_r2, &p.grad_rho, &q.grad_rho, &grad);
+            let drho = match self.delta_hydro {
+                // The hydrostatic difference rho^H_j - rho^H_i = -(rho / c^2) g . d taken out
+                // (`d = x_i - x_j`; at rest grad p = rho g, dp = c^2 drho), with the pair's
+                // mean of rho / c^2.
+                Some(g) => q.rho - p.rho + g.dot(&d) * (0.5 * (self.hydro_k[i] + self.hydro_k[j])),
+                None => q.rho - p.rho,
+            };
+            let flux = delta_flux(&d, drho, inv_r2, &p.grad_rho, &q.grad_rho, &grad);
             mine.delta += vol_j * flux;
             share.delta = -(vol_i * flux);
         }
@@ -407,6 +419,9 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
         } else {
             u_ref
         };
+        if self.delta_hydro.is_some() {
+            hydrostatic_factors(&frame.eos, &frame.fluid.rho, &mut self.hydro_k);
+        }
         let pass = RatesPass {
             kernel: k,
             fluid: &frame.fluid,
@@ -425,6 +440,8 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             eta2_av: MONAGHAN_ETA2_OVER_H2 * h * h,
             delta_coef: self.opts.delta * h * frame.c0,
             delta: self.opts.delta > 0.0,
+            delta_hydro: self.delta_hydro,
+            hydro_k: &self.hydro_k,
             alpha: self.opts.alpha,
             nu: frame.nu,
             viscous: frame.nu > 0.0,
@@ -451,4 +468,18 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             (true, true) => pass.run::<true, true>(fl, wl, scratch, out),
         }
     }
+}
+
+/// `rho / c^2` of every particle (Fourtakas's delta term: the density difference of the
+/// hydrostatic profile per unit `g . dx`).
+fn hydrostatic_factors(eos: &EquationOfState, rho: &[f64], out: &mut Vec<f64>) {
+    use rayon::prelude::*;
+    out.resize(rho.len(), 0.0);
+    out.par_iter_mut()
+        .zip(rho.par_iter())
+        .with_min_len(4096)
+        .for_each(|(k, &r)| {
+            let c = eos.sound_speed(r);
+            *k = r / (c * c);
+        });
 }

@@ -251,7 +251,8 @@ fn three_dimensional_column_stays_at_rest() {
         vmax / u_ref
     );
     assert!(vmax < 0.02 * u_ref, "3D column moves: {vmax}");
-    assert!(s.timings().ran("walls") && s.timings().ran("geometry"));
+    // Under gravity the delta term is Fourtakas's, which needs no gradient pass.
+    assert!(s.timings().ran("walls") && !s.timings().ran("geometry"));
     // The pressure probe in the middle of the column reads the hydrostatic value.
     let pr = s.probe(&Vector::<3>::new(0.25, 0.25, 0.25)).unwrap();
     let exact = 1000.0 * 9.81 * 0.25;
@@ -312,4 +313,60 @@ fn shifting_leaves_a_tank_at_rest_at_rest() {
     let (plain, shifted) = (largest(&[]), largest(&["shifting=on"]));
     println!("largest speed over 6 s / sqrt(gH): {plain:.3e} plain, {shifted:.3e} shifted");
     assert!(shifted < 1.5 * plain, "plain {plain}, shifted {shifted}");
+}
+
+/// The largest density rate at t = 0 of a tank at rest whose pressure is the EOS's own
+/// hydrostatic profile (`dp/dy = -rho(p) g`, the Tait closed form), with delta form `form`:
+/// at rest the velocity divergence is zero, so the rate is the delta term alone.
+fn delta_rate_at_rest(form: &str) -> f64 {
+    let (depth, g) = (0.9, 9.81);
+    let mut scene = sph_core::samples::hydrostatic_tank(16, depth, 1.0);
+    let (rho0, gamma) = (scene.rho0, 7.0);
+    let b = rho0 * scene.c0 * scene.c0 / gamma;
+    let k = 1.0 - 1.0 / gamma;
+    for (x, p) in scene.fluid.x.iter().zip(scene.fluid.p.iter_mut()) {
+        let u = (1.0 + k * rho0 * g * (depth - x[1]) / b).powf(1.0 / k);
+        *p = b * (u - 1.0);
+    }
+    let mut om = OptionMap::parse(&[format!("delta_form={form}")]).unwrap();
+    let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
+    let mut s: WcsphSolver<WendlandC2, 2> = Wcsph::build(&scene, o).unwrap();
+    Stepping {
+        frame: &mut s.frame,
+        m: &mut s.method,
+    }
+    .eval_rates(0.0)
+    .unwrap();
+    s.method
+        .rates
+        .iter()
+        .map(|r| r.drho.abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn fourtakas_delta_term_vanishes_at_rest_under_gravity() {
+    // Molteni & Colagrossi's difference term diffuses the hydrostatic stratification where
+    // the support is cut (the free surface, the walls, whose particles the delta term does
+    // not see); Antuono's renormalised gradients and Fourtakas's hydrostatic difference both
+    // take it out, the latter without a gradient pass (and it is the gravity default).
+    let molteni = delta_rate_at_rest("molteni");
+    let antuono = delta_rate_at_rest("antuono");
+    let fourtakas = delta_rate_at_rest("fourtakas");
+    println!("largest drho/dt at rest: molteni {molteni:.3e}, antuono {antuono:.3e}, fourtakas {fourtakas:.3e}");
+    assert!(molteni > 1.0, "molteni {molteni}");
+    // Measured: molteni 41.6, antuono 0.053, fourtakas 1.1e-4 (the pair-mean linearisation's
+    // second-order remainder).
+    assert!(
+        fourtakas < 1e-4 * molteni && fourtakas < antuono,
+        "fourtakas {fourtakas}, antuono {antuono}, molteni {molteni}"
+    );
+    assert!(
+        antuono < 0.1 * molteni,
+        "antuono {antuono}, molteni {molteni}"
+    );
+    let scene = sph_core::samples::hydrostatic_tank(8, 0.9, 1.0);
+    let mut om = OptionMap::default();
+    let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
+    assert_eq!(o.delta_form, crate::options::DeltaForm::Fourtakas);
 }
