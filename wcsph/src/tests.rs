@@ -21,18 +21,23 @@ use sph_core::samples::taylor_green_velocity as tg_velocity;
 
 use sph_core::samples::taylor_green_acceleration as tg_acceleration;
 
-fn rates_error<K: KernelShape>(n: usize, opts: &[&str]) -> (f64, f64) {
-    let nu = 0.01;
-    let scene = taylor_green(n, nu);
+/// A solver of `scene` with options `opts`, its rates evaluated at the initial state.
+fn rates_at_start<K: KernelShape>(scene: &Scene<2>, opts: &[&str]) -> WcsphSolver<K, 2> {
     let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
-    let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
-    let mut s: WcsphSolver<K, 2> = Wcsph::build(&scene, o).unwrap();
+    let o = WcsphOptions::from_map(&mut om, scene).unwrap();
+    let mut s: WcsphSolver<K, 2> = Wcsph::build(scene, o).unwrap();
     Stepping {
         frame: &mut s.frame,
         m: &mut s.method,
     }
     .eval_rates(0.0)
     .unwrap();
+    s
+}
+
+fn rates_error<K: KernelShape>(n: usize, opts: &[&str]) -> (f64, f64) {
+    let nu = 0.01;
+    let s = rates_at_start::<K>(&taylor_green(n, nu), opts);
     let (f, rates) = (&s.frame.fluid, &s.method.rates);
     let (mut ea, mut na, mut ed) = (0.0f64, 0.0f64, 0.0f64);
     for (x, r) in f.x.iter().zip(rates) {
@@ -328,15 +333,7 @@ fn delta_rate_at_rest(form: &str) -> f64 {
         let u = (1.0 + k * rho0 * g * (depth - x[1]) / b).powf(1.0 / k);
         *p = b * (u - 1.0);
     }
-    let mut om = OptionMap::parse(&[format!("delta_form={form}")]).unwrap();
-    let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
-    let mut s: WcsphSolver<WendlandC2, 2> = Wcsph::build(&scene, o).unwrap();
-    Stepping {
-        frame: &mut s.frame,
-        m: &mut s.method,
-    }
-    .eval_rates(0.0)
-    .unwrap();
+    let s = rates_at_start::<WendlandC2>(&scene, &[&format!("delta_form={form}")]);
     s.method
         .rates
         .iter()
