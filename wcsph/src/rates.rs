@@ -12,6 +12,7 @@ use crate::continuity::delta_flux;
 use crate::geometry::Geometry;
 use crate::method::{Wcsph, PSI};
 use crate::momentum::{monaghan_term, pressure_coefficient, MONAGHAN_ETA2_OVER_H2};
+use crate::options::DeltaForm;
 use crate::pair_state::PairState;
 use sph_core::boundary::{WallSlip, WallState};
 use sph_core::eos::EquationOfState;
@@ -132,6 +133,8 @@ struct RatesPass<'a, K: KernelShape, const D: usize> {
     /// Gravity where the delta term takes out the hydrostatic density difference
     /// (Fourtakas et al. 2019).
     delta_hydro: Option<Vector<D>>,
+    /// Whether the delta term subtracts the renormalised density gradients (Antuono's form).
+    delta_gradients: bool,
     /// `rho / c^2` of every particle (with `delta_hydro`, else empty).
     hydro_k: &'a [f64],
     alpha: f64,
@@ -229,7 +232,10 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
                 Some(g) => q.rho - p.rho + g.dot(&d) * (0.5 * (self.hydro_k[i] + self.hydro_k[j])),
                 None => q.rho - p.rho,
             };
-            let flux = delta_flux(&d, drho, inv_r2, &p.grad_rho, &q.grad_rho, &grad);
+            // The density gradients belong to Antuono's form only (the shift correction
+            // computes them too).
+            let grad_rho = self.delta_gradients.then_some((&p.grad_rho, &q.grad_rho));
+            let flux = delta_flux(&d, drho, inv_r2, grad_rho, &grad);
             mine.delta += vol_j * flux;
             share.delta = -(vol_i * flux);
         }
@@ -441,6 +447,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             delta_coef: self.opts.delta * h * frame.c0,
             delta: self.opts.delta > 0.0,
             delta_hydro: self.delta_hydro,
+            delta_gradients: self.opts.delta_form == DeltaForm::Antuono,
             hydro_k: &self.hydro_k,
             alpha: self.opts.alpha,
             nu: frame.nu,

@@ -321,19 +321,27 @@ fn shifting_leaves_a_tank_at_rest_at_rest() {
 }
 
 /// The largest density rate at t = 0 of a tank at rest whose pressure is the EOS's own
-/// hydrostatic profile (`dp/dy = -rho(p) g`, the Tait closed form), with delta form `form`:
-/// at rest the velocity divergence is zero, so the rate is the delta term alone.
-fn delta_rate_at_rest(form: &str) -> f64 {
+/// hydrostatic profile (`dp/dy = -rho(p) g`, integrated down from the surface with the
+/// scene's EOS), with options `opts`: at rest the velocity divergence is zero, so the rate is
+/// the delta term alone.
+fn delta_rate_at_rest(opts: &[&str]) -> f64 {
     let (depth, g) = (0.9, 9.81);
     let mut scene = sph_core::samples::hydrostatic_tank(16, depth, 1.0);
-    let (rho0, gamma) = (scene.rho0, 7.0);
-    let b = rho0 * scene.c0 * scene.c0 / gamma;
-    let k = 1.0 - 1.0 / gamma;
+    let eos = EquationOfState::for_scene(&scene);
     for (x, p) in scene.fluid.x.iter().zip(scene.fluid.p.iter_mut()) {
-        let u = (1.0 + k * rho0 * g * (depth - x[1]) / b).powf(1.0 / k);
-        *p = b * (u - 1.0);
+        // Classical RK4 on dp/ds = rho(p) g, s the depth below the surface.
+        let steps = 200;
+        let ds = (depth - x[1]) / steps as f64;
+        let f = |p: f64| eos.density(p) * g;
+        *p = (0..steps).fold(0.0, |p, _| {
+            let k1 = f(p);
+            let k2 = f(p + 0.5 * ds * k1);
+            let k3 = f(p + 0.5 * ds * k2);
+            let k4 = f(p + ds * k3);
+            p + ds / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        });
     }
-    let s = rates_at_start::<WendlandC2>(&scene, &[&format!("delta_form={form}")]);
+    let s = rates_at_start::<WendlandC2>(&scene, opts);
     s.method
         .rates
         .iter()
@@ -347,9 +355,9 @@ fn fourtakas_delta_term_vanishes_at_rest_under_gravity() {
     // the support is cut (the free surface, the walls, whose particles the delta term does
     // not see); Antuono's renormalised gradients and Fourtakas's hydrostatic difference both
     // take it out, the latter without a gradient pass (and it is the gravity default).
-    let molteni = delta_rate_at_rest("molteni");
-    let antuono = delta_rate_at_rest("antuono");
-    let fourtakas = delta_rate_at_rest("fourtakas");
+    let molteni = delta_rate_at_rest(&["delta_form=molteni"]);
+    let antuono = delta_rate_at_rest(&["delta_form=antuono"]);
+    let fourtakas = delta_rate_at_rest(&["delta_form=fourtakas"]);
     println!("largest drho/dt at rest: molteni {molteni:.3e}, antuono {antuono:.3e}, fourtakas {fourtakas:.3e}");
     assert!(molteni > 1.0, "molteni {molteni}");
     // Measured: molteni 41.6, antuono 0.053, fourtakas 1.1e-4 (the pair-mean linearisation's
@@ -366,4 +374,24 @@ fn fourtakas_delta_term_vanishes_at_rest_under_gravity() {
     let mut om = OptionMap::default();
     let o = WcsphOptions::from_map(&mut om, &scene).unwrap();
     assert_eq!(o.delta_form, crate::options::DeltaForm::Fourtakas);
+}
+
+#[test]
+fn the_delta_form_is_the_one_named_when_the_shift_correction_needs_the_density_gradient() {
+    // The shift correction (`shift_correct`) makes the geometry pass compute the renormalised
+    // density gradient; only Antuono's form may subtract it in the delta term. At rest the
+    // shifting speed is zero, so the density rate is the delta term alone and must not
+    // depend on the shift options.
+    for form in ["molteni", "fourtakas", "antuono"] {
+        let named = format!("delta_form={form}");
+        let plain = delta_rate_at_rest(&[&named]);
+        let corrected = delta_rate_at_rest(&[&named, "shifting=on", "shift_correct=on"]);
+        println!("{form}: largest drho/dt at rest {plain:.6e}, with the shift correction {corrected:.6e}");
+        // Equal to round-off: with shifting the pair loop evaluates the kernel and its
+        // derivative together (`w_and_f_ij`), which may round the last bit differently.
+        assert!(
+            (plain - corrected).abs() <= 1e-12 * plain,
+            "{form}: {plain} against {corrected}"
+        );
+    }
 }
