@@ -156,6 +156,7 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
         let mut scratch = PermuteScratch::default();
         if !walls.is_empty() {
             wall_list.build_and_sort(&mut walls, &mut scratch);
+            wall_list.mark_reach();
         }
         let u_ref = scene.u_ref.max(scene.max_initial_speed());
         let frame = Self {
@@ -553,6 +554,7 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
             frame
                 .wall_list
                 .build_and_sort(&mut frame.walls, &mut frame.scratch);
+            frame.wall_list.mark_reach();
         }
         self.method.restored(&mut self.frame);
         Ok(())

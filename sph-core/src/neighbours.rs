@@ -250,6 +250,10 @@ pub struct CellList<const D: usize> {
     /// point k of the set.
     direct: bool,
     len: usize,
+    /// Per cell, whether any indexed point lies in the cells that a query from it visits
+    /// (filled by [`mark_reach`](Self::mark_reach), emptied by every build): with it, a query
+    /// far from every point returns at once instead of walking its empty cells.
+    reached: Vec<bool>,
 }
 
 impl<const D: usize> CellList<D> {
@@ -263,6 +267,7 @@ impl<const D: usize> CellList<D> {
             order: Vec::new(),
             direct: false,
             len: 0,
+            reached: Vec::new(),
         }
     }
 
@@ -324,6 +329,31 @@ impl<const D: usize> CellList<D> {
         }
         self.cell_start[0] = 0;
         self.direct = false;
+        self.reached.clear();
+    }
+
+    /// Records, per cell, whether a query from it would find any cell run non-empty, so that
+    /// later queries far from every point skip their walk; their results are unchanged (an
+    /// empty fold returns its initial value). For a list built once and queried many times:
+    /// the walls, whose list is queried by every fluid particle at every rate evaluation. The
+    /// next build forgets it.
+    pub fn mark_reach(&mut self) {
+        self.reached.clear();
+        let spec = &self.spec;
+        let dims = spec.dims;
+        let reached: Vec<bool> = (0..spec.cell_count())
+            .map(|idx| {
+                let mut centre = spec.origin;
+                let mut rest = idx;
+                for a in 0..D {
+                    let c = rest % dims[a];
+                    rest /= dims[a];
+                    centre[a] += (c as f64 + 0.5) * spec.cell[a];
+                }
+                self.fold_runs(&centre, false, |any, lo, hi, _| any || hi > lo)
+            })
+            .collect();
+        self.reached = reached;
     }
 
     /// Indexes a particle set and reorders it (every field) into cell order, so that
@@ -466,6 +496,9 @@ impl<const D: usize> CellList<D> {
             }
         }
         let c = spec.cell_coords(&xi);
+        if !self.reached.is_empty() && !self.reached[spec.linear(&c)] {
+            return acc;
+        }
         let reach = spec.reach as i64;
         let width = (2 * reach + 1) as usize;
         let rows = width.pow((D - 1) as u32);
@@ -649,10 +682,10 @@ mod tests {
         let q = cloud::<D>(queries, lo, 1.0);
         let mut list = CellList::new(spec.clone());
         list.build(&x_wrapped);
-        assert_eq!(
-            via_grid(&q, &x_wrapped, &list, r),
-            brute(&q, &x_wrapped, &spec, r)
-        );
+        let expected = brute(&q, &x_wrapped, &spec, r);
+        assert_eq!(via_grid(&q, &x_wrapped, &list, r), expected);
+        list.mark_reach();
+        assert_eq!(via_grid(&q, &x_wrapped, &list, r), expected);
         // Self-queries on a sorted set.
         let mut set = ParticleSet::<D>::new();
         for p in &x_wrapped {
@@ -697,6 +730,49 @@ mod tests {
         ) {
             check::<1>(&coords, &queries, r, [p]);
         }
+    }
+
+    /// Points on a strip along one side (walls, say): queries far from it skip their walk,
+    /// and every query still finds what brute force finds, across the periodic axis too.
+    #[test]
+    fn a_marked_list_skips_queries_far_from_its_points_with_the_same_answers() {
+        let r = 0.06;
+        let spec = GridSpec::<2>::new(
+            Vector::<2>::zeros(),
+            Vector::<2>::new(1.0, 1.0),
+            r,
+            [false, true],
+        )
+        .unwrap();
+        let x: Vec<Vector<2>> = (0..200)
+            .map(|k| Vector::<2>::new(-0.02 + 0.01 * (k % 4) as f64, 0.005 * (k / 4) as f64 * 4.0))
+            .map(|mut p| {
+                spec.wrap(&mut p);
+                p
+            })
+            .collect();
+        let q: Vec<Vector<2>> = (0..41 * 41)
+            .map(|k| {
+                Vector::<2>::new(
+                    -0.03 + 0.026 * (k % 41) as f64,
+                    -0.01 + 0.025 * (k / 41) as f64,
+                )
+            })
+            .collect();
+        let mut list = CellList::new(spec.clone());
+        list.build(&x);
+        let expected = brute(&q, &x, &spec, r);
+        assert!(!expected.is_empty());
+        list.mark_reach();
+        let unreached = list.reached.iter().filter(|&&b| !b).count();
+        assert!(
+            unreached * 2 > list.reached.len(),
+            "{unreached} of {} cells unreached",
+            list.reached.len()
+        );
+        assert_eq!(via_grid(&q, &x, &list, r), expected);
+        list.build(&x);
+        assert!(list.reached.is_empty(), "a build forgets the marks");
     }
 
     #[test]
