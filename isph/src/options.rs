@@ -232,6 +232,14 @@ pub mod decl {
         OptionSpec::choice::<Advection>("advection", "leapfrog", "particle motion over a step");
     /// `max_speed_ratio`.
     pub const MAX_SPEED_RATIO: OptionSpec = sph_core::frame::MAX_SPEED_RATIO;
+    /// `max_tension`.
+    pub const MAX_TENSION: OptionSpec = OptionSpec::real(
+        "max_tension",
+        Range::at_least(0.0),
+        f64::INFINITY,
+        "with a free surface, the largest tension (Pa below the ambient pressure) the liquid \
+         holds before it cavitates: lower pressures are cut to it (inf: no limit)",
+    );
     /// `viscous_form`.
     pub const VISCOUS_FORM: OptionSpec = sph_core::terms::viscosity::VISCOUS_FORM;
 }
@@ -259,6 +267,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     decl::ADVECTION,
     decl::VISCOUS_FORM,
     decl::MAX_SPEED_RATIO,
+    decl::MAX_TENSION,
 ];
 
 /// Every ISPH option in effect for a run.
@@ -312,6 +321,10 @@ pub struct IsphOptions {
     /// Largest allowed speed over the scene's reference speed before the run is declared
     /// diverged (`max_speed_ratio`).
     pub max_speed_ratio: f64,
+    /// The largest tension the liquid holds, Pa below the ambient pressure of the free
+    /// surface (`max_tension`; infinite: no limit). Water at atmospheric pressure cavitates
+    /// when its pressure falls to its vapour pressure, `p_atm - p_v` below the ambient.
+    pub max_tension: f64,
 }
 
 impl IsphOptions {
@@ -355,8 +368,16 @@ impl IsphOptions {
             wall_separation: opts.flag(&WALL_SEPARATION)?,
             advection: opts.choice(&ADVECTION)?,
             max_speed_ratio: opts.real(&MAX_SPEED_RATIO)?,
+            max_tension: opts.real(&MAX_TENSION)?,
         };
         opts.finish()?;
+        if o.max_tension.is_finite() && !scene.physics.free_surface {
+            return Err(SolverError::Option(format!(
+                "max_tension={}: needs a free surface (without one the pressure level is \
+                 arbitrary, so a tension has no meaning)",
+                o.max_tension
+            )));
+        }
         Ok(o)
     }
 }

@@ -263,6 +263,15 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         for (w, r) in ppe.wall_row.iter().enumerate() {
             frame.walls.p[w] = r.map_or(0.0, |r| x[r]);
         }
+        if self.opts.max_tension.is_finite() {
+            // Cavitation: a liquid pulled below its vapour pressure opens a void instead of
+            // holding the tension, so its pressure stops there and the velocity correction
+            // leaves it the divergence of the opening void.
+            let floor = -self.opts.max_tension;
+            for p in frame.fluid.p.iter_mut().chain(frame.walls.p.iter_mut()) {
+                *p = p.max(floor);
+            }
+        }
         if !frame.free_surface && !frame.has_walls {
             // Periodic: report the pressure with zero volume-weighted mean.
             let (sv, sp) = frame

@@ -192,6 +192,56 @@ fn a_falling_column_is_stopped_at_the_floor_in_one_step() {
     assert!(bottom0 > bottom && mean0.abs() > mean.abs());
 }
 
+/// Water pulled up off the floor in one step: the projection holds it to the floor with a
+/// tension, which `max_tension` cuts where the liquid would cavitate; the cut pressure then
+/// no longer stops the lift there. Without a free surface the option is refused.
+#[test]
+fn a_liquid_pulled_off_the_floor_cavitates_at_its_tension_limit() {
+    let scene = hydrostatic_tank(12, 0.5, 0.6);
+    let lift = 0.5;
+    let limit = 2.0e3;
+    let run = |opts: &[&str]| {
+        let mut s = isph(&scene, opts);
+        for v in &mut s.frame.fluid.v {
+            v[1] = lift;
+        }
+        project(&mut s, 1e-3);
+        let f = &s.frame.fluid;
+        let p_min =
+            f.p.iter()
+                .chain(&s.frame.walls.p)
+                .fold(f64::INFINITY, |m, &p| m.min(p));
+        let floor_v =
+            f.x.iter()
+                .zip(&f.v)
+                .filter(|(x, _)| x[1] < 2.0 * scene.dx)
+                .map(|(_, v)| v[1])
+                .sum::<f64>()
+                / f.x.iter().filter(|x| x[1] < 2.0 * scene.dx).count() as f64;
+        (p_min, floor_v)
+    };
+    let (p_free, v_free) = run(&["shifting=off"]);
+    let limit_opt = format!("max_tension={limit}");
+    let (p_cut, v_cut) = run(&["shifting=off", &limit_opt]);
+    println!(
+        "lowest pressure {p_free:.4e} Pa, floor layer v_y {v_free:.4} without a limit; \
+         {p_cut:.4e} Pa, {v_cut:.4} with max_tension = {limit} (lifted at {lift})"
+    );
+    // Measured: -2.566e5 Pa and 0.022 without the limit, -2.000e3 Pa and 0.490 with it.
+    assert!(p_free < -2.0 * limit, "no tension to cut: {p_free}");
+    assert!(p_cut >= -limit, "{p_cut}");
+    assert!(v_cut > v_free + 0.1 * lift, "{v_cut} against {v_free}");
+    let closed = taylor_green(8, 100.0);
+    let mut om = OptionMap::parse(&[limit_opt]).unwrap();
+    let e = IsphOptions::from_map(&mut om, &closed)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("max_tension") && e.contains("free surface"),
+        "{e}"
+    );
+}
+
 /// Prints the fastest particle every 5 steps of a dam break (N = 40): a diagnostic of the
 /// open problem at the top of the left wall, where the run blows up near t = 0.12.
 #[test]

@@ -90,9 +90,19 @@ impl Case<2> for DamBreakImpact {
     /// density: at N = 50 the 0.3 default stopped the run at t sqrt(g/H) = 6.5 (one particle at
     /// rho = 696); with 0.5 it reaches t_end with impact_time_error 0.015, probe_rms 0.40
     /// (wcsph before main's 348071d), 0.0023 and 0.24 with wcsph at fc65604 (106 s).
+    ///
+    /// isph: `max_tension=98986`. The experiment is water under the atmosphere, and water
+    /// cavitates when its pressure falls to its vapour pressure: at 20 C, p_atm - p_v =
+    /// 101325 - 2339 Pa below the ambient. The incompressible projection has no such limit:
+    /// where the plunging breaker's spray falls back onto the bulk (t sqrt(g/H) = 6), a
+    /// cluster of spray particles diverging from each other got -17 kPa at N = 60, then
+    /// -5e5 Pa and 90 m/s, and the run stopped at t = 1.62 s (N = 50: 1.75 s, N = 80:
+    /// 1.57 s). With the limit, N = 60 reaches t_end (impact_time_error 0.070, probe_rms
+    /// 0.337).
     fn default_options(&self, variant: &str) -> &'static [(&'static str, &'static str)] {
         match variant {
             "wcsph" => &[("max_density_deviation", "0.5")],
+            "isph" => &[("max_tension", "98986")],
             _ => &[],
         }
     }
