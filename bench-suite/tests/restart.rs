@@ -11,9 +11,16 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn request(variant: &str, out: &Path) -> RunRequest {
+    // `wcsph+skin`: wcsph with a Verlet skin, whose neighbour list outlives steps, so that
+    // the checkpoint must carry the list's build positions.
+    let (variant, options) = match variant {
+        "wcsph+skin" => ("wcsph", vec![("skin".to_string(), "0.1".to_string())]),
+        v => (v, vec![]),
+    };
     RunRequest {
         case: "dam-break".into(),
         variant: variant.into(),
+        options,
         resolution: Some(8),
         t_end: Some(0.12),
         out: Some(out.to_path_buf()),
@@ -29,7 +36,7 @@ fn file(dir: &Path, name: &str) -> String {
 
 #[test]
 fn a_resumed_run_ends_bit_for_bit_where_an_uninterrupted_one_does() {
-    for variant in ["wcsph", "isph", "sph-ale", "fvpm"] {
+    for variant in ["wcsph", "wcsph+skin", "isph", "sph-ale", "fvpm"] {
         let (straight, broken) = (
             scratch(&format!("{variant}-a")),
             scratch(&format!("{variant}-b")),

@@ -419,6 +419,9 @@ pub trait Method<K: KernelShape, const D: usize>: Send + Sized {
     }
 }
 
+/// The checkpoint array of the fluid positions at the last neighbour-list build (with a skin).
+const SKIN_POSITIONS: &str = "frame_skin_positions";
+
 /// A method on its frame: implements [`Solver`] for every [`Method`].
 pub struct Framed<K: KernelShape, M: Method<K, D>, const D: usize> {
     /// The shared state.
@@ -531,6 +534,13 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
             arrays: vec![],
         };
         self.method.checkpoint(&mut cp);
+        let built = f.skin.positions();
+        if !built.is_empty() {
+            cp.arrays.push((
+                SKIN_POSITIONS.into(),
+                built.iter().flat_map(|x| x.iter().copied()).collect(),
+            ));
+        }
         cp
     }
 
@@ -546,8 +556,28 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
         frame.walls = cp.walls.clone();
         frame.clock.restore(cp);
         frame.skin = SkinTracker::new(frame.skin.skin());
-        // The saved fluid is in the cell order of its last evaluation; re-index it (a
-        // reordering, if any, carries the method's arrays along).
+        // With a skin, the list is rebuilt from the positions of its last build, which the
+        // checkpoint keeps: the resumed run then re-indexes at the same steps as an
+        // uninterrupted one, with its sums in the same order (bit for bit). The saved fluid
+        // is in that build's cell order, so the order is the identity.
+        let n = frame.fluid.len();
+        if let Some(a) = cp
+            .array(SKIN_POSITIONS)
+            .filter(|a| a.len() == n * D && frame.skin.skin() > 0.0)
+        {
+            let built: Vec<Vector<D>> = a
+                .chunks_exact(D)
+                .map(|c| Vector::<D>::from_fn(|k, _| c[k]))
+                .collect();
+            frame.fluid_list.build(&built);
+            let order = frame.fluid_list.order();
+            if order.iter().enumerate().all(|(i, &k)| i as u32 == k) {
+                frame.fluid_list.mark_sorted();
+                frame.skin.record(&built);
+            }
+        }
+        // Otherwise the saved fluid is in the cell order of its last evaluation; re-index it
+        // (a reordering, if any, carries the method's arrays along).
         let method = &mut self.method;
         frame.refresh_neighbours(|order, scratch| method.permute(order, scratch));
         if frame.has_walls {

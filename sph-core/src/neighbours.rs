@@ -582,6 +582,10 @@ impl<const D: usize> SkinTracker<D> {
     pub fn skin(&self) -> f64 {
         self.skin
     }
+    /// The positions recorded at the last rebuild (empty before one, and without a skin).
+    pub fn positions(&self) -> &[Vector<D>] {
+        &self.x_at_build
+    }
     /// Records the positions at a rebuild.
     pub fn record(&mut self, x: &[Vector<D>]) {
         self.x_at_build.clear();
