@@ -11,10 +11,10 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn request(variant: &str, out: &Path) -> RunRequest {
-    // `wcsph+skin`: wcsph with a Verlet skin, whose neighbour list outlives steps, so that
-    // the checkpoint must carry the list's build positions.
+    // wcsph's default Verlet skin keeps a neighbour list over steps, so that the checkpoint
+    // must carry the list's build positions; `wcsph-noskin` rebuilds it every evaluation.
     let (variant, options) = match variant {
-        "wcsph+skin" => ("wcsph", vec![("skin".to_string(), "0.1".to_string())]),
+        "wcsph-noskin" => ("wcsph", vec![("skin".to_string(), "0".to_string())]),
         v => (v, vec![]),
     };
     RunRequest {
@@ -36,7 +36,7 @@ fn file(dir: &Path, name: &str) -> String {
 
 #[test]
 fn a_resumed_run_ends_bit_for_bit_where_an_uninterrupted_one_does() {
-    for variant in ["wcsph", "wcsph+skin", "isph", "sph-ale", "fvpm"] {
+    for variant in ["wcsph", "wcsph-noskin", "isph", "sph-ale", "fvpm"] {
         let (straight, broken) = (
             scratch(&format!("{variant}-a")),
             scratch(&format!("{variant}-b")),
