@@ -255,8 +255,14 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
 
     /// Wraps positions that left the period on a periodic axis and re-indexes without
     /// reordering, so that the state seen between steps (fields, probes) lies in the domain.
-    /// Timed as `neighbours`.
+    /// With a skin the positions are left until the next rebuild, which wraps them: they lie
+    /// outside the period by less than half the skin (the neighbour queries allow for it),
+    /// and the list is kept, where a wrap would re-index at nearly every step. Timed as
+    /// `neighbours`.
     pub fn rewrap_if_outside(&mut self) {
+        if self.skin.skin() > 0.0 {
+            return;
+        }
         let t0 = Instant::now();
         let spec = self.fluid_list.spec();
         let (lo, len, per) = (spec.origin(), spec.length(), spec.periodic());

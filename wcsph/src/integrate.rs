@@ -71,6 +71,11 @@ impl<K: KernelShape, const D: usize> Integrable for Stepping<'_, K, D> {
         let shifting = self.m.opts.shifting || self.m.opts.tvf;
         let rates = &self.m.rates;
         let stored = from_stored.then_some(&self.m.stored);
+        // With a skin the neighbour list outlives a wrap of the positions (`Frame::
+        // refresh_neighbours`), so a step from the stored state, which may be the other
+        // image, must land in the particle's current image.
+        let spec = self.frame.fluid_list.spec().clone();
+        let periodic = spec.periodic().iter().any(|&p| p);
         let f = &mut self.frame.fluid;
         f.x.par_iter_mut()
             .zip(f.v.par_iter())
@@ -79,7 +84,12 @@ impl<K: KernelShape, const D: usize> Integrable for Stepping<'_, K, D> {
             .for_each(|(i, (x, v))| {
                 let base = stored.map_or(*x, |s| s.x[i]);
                 let u = if shifting { v + rates[i].shift } else { *v };
-                *x = base + u * dt;
+                let target = base + u * dt;
+                *x = if periodic && stored.is_some() {
+                    *x + spec.displacement(&target, x)
+                } else {
+                    target
+                };
             });
         self.frame.invalidate_index();
     }
@@ -91,7 +101,12 @@ impl<K: KernelShape, const D: usize> Integrable for Stepping<'_, K, D> {
         let spec = self.frame.fluid_list.spec();
         for i in 0..fluid.len() {
             let x0 = stored.x[i];
-            fluid.x[i] = x0 + spec.displacement(&fluid.x[i], &x0) * b;
+            // In the current image (see `drift`).
+            fluid.x[i] = if spec.periodic().iter().any(|&p| p) {
+                fluid.x[i] + spec.displacement(&x0, &fluid.x[i]) * a
+            } else {
+                x0 + spec.displacement(&fluid.x[i], &x0) * b
+            };
             fluid.v[i] = stored.v[i] * a + fluid.v[i] * b;
             fluid.rho[i] = stored.rho[i] * a + fluid.rho[i] * b;
             if let Some(k) = psi_k {

@@ -130,10 +130,10 @@ pub mod decl {
         "acoustic CFL number",
     );
     /// `skin`.
-    pub const SKIN: OptionSpec = OptionSpec::real_from_scene(
+    pub const SKIN: OptionSpec = OptionSpec::real(
         "skin",
         Range::closed_open(0.0, 1.0),
-        "0.1 without periodic axes, else 0",
+        0.1,
         "Verlet skin in units of the kernel support, 0 to rebuild every evaluation",
     );
     /// `max_density_deviation`.
@@ -249,17 +249,7 @@ impl WcsphOptions {
             cleaning_sigma: opts.real(&CLEANING_SIGMA)?,
             integrator: opts.choice(&INTEGRATOR)?,
             cfl: opts.real(&CFL)?,
-            // A periodic scene re-indexes whenever a particle crosses the period (every step
-            // of taylor-green), which voids a skin: there it only enlarges the cells
-            // (taylor-green N = 400: `neighbours` 1.7 s either way, `rates` 3 % longer).
-            skin: opts.real_or(
-                &SKIN,
-                if scene.physics.periodic.iter().any(|&p| p) {
-                    0.0
-                } else {
-                    0.1
-                },
-            )?,
+            skin: opts.real(&SKIN)?,
             max_density_deviation: opts.real(&MAX_DENSITY_DEVIATION)?,
             max_speed_ratio: opts.real(&MAX_SPEED_RATIO)?,
         };
