@@ -84,6 +84,37 @@ fn a_resumed_run_ends_bit_for_bit_where_an_uninterrupted_one_does() {
     }
 }
 
+/// A periodic scene with wcsph's skin: positions are wrapped only when the neighbour list is
+/// rebuilt, so a checkpoint holds some outside the period; the resumed run must still end
+/// where the uninterrupted one does.
+#[test]
+fn a_periodic_run_with_a_skin_resumes_bit_for_bit() {
+    let (straight, broken) = (scratch("tg-a"), scratch("tg-b"));
+    let request = |out: &Path| RunRequest {
+        case: "taylor-green".into(),
+        variant: "wcsph".into(),
+        resolution: Some(20),
+        t_end: Some(0.3),
+        out: Some(out.to_path_buf()),
+        checkpoint_every: Some(0.05),
+        ..Default::default()
+    };
+    let a = run::run(&request(&straight)).unwrap();
+    let mut stop = request(&broken);
+    stop.stop_at = Some(0.15);
+    let err = run::run(&stop).unwrap_err();
+    assert!(err.downcast_ref::<Interrupted>().is_some(), "{err}");
+    let b = run::run(&RunRequest::resuming(&broken).unwrap()).unwrap();
+    assert_eq!(a.summary.steps, b.summary.steps);
+    assert_eq!(a.summary.errors, b.summary.errors);
+    for f in ["final.csv", "decay.csv", "integrals.csv"] {
+        assert!(file(&straight, f) == file(&broken, f), "{f} differs");
+    }
+    for d in [straight, broken] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}
+
 #[test]
 fn resume_needs_a_run_folder() {
     let d = scratch("empty");
