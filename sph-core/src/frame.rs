@@ -80,7 +80,8 @@ pub struct FrameConfig {
 pub enum AfterStep {
     /// Positions that left a periodic axis are wrapped and the list rebuilt without
     /// reordering (the method's next evaluation sorts): cheapest when the method refreshes
-    /// at the start of its step anyway.
+    /// at the start of its step anyway. With a skin they are wrapped at the next rebuild
+    /// instead, and steps from a stored state go through [`Frame::image_keeper`].
     WrapOnly,
     /// Wrap, rebuild and sort: the method's next step starts from this index.
     Sort,
@@ -228,8 +229,8 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
                 spec.wrap(x);
             }
             self.fluid_list.build(&self.fluid.x);
-            let order = self.fluid_list.order();
-            if !order.iter().enumerate().all(|(i, &k)| i as u32 == k) {
+            if !self.fluid_list.order_is_identity() {
+                let order = self.fluid_list.order();
                 self.fluid.permute(order, &mut self.scratch);
                 carry(order, &mut self.scratch);
             }
@@ -241,6 +242,17 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
         }
         self.index_current = true;
         self.timings.add("neighbours", t0.elapsed().as_secs_f64());
+    }
+
+    /// The grid, where a position computed from another image of a particle (a step from a
+    /// stored state) must be brought to the particle's current image: with a skin on a
+    /// periodic axis, positions are wrapped only when the list is rebuilt
+    /// ([`rewrap_if_outside`](Self::rewrap_if_outside)), and a particle must keep the image
+    /// its cell was built for. `None` where positions may be taken as computed (the wrap
+    /// after every step re-indexes them).
+    pub fn image_keeper(&self) -> Option<GridSpec<D>> {
+        let spec = self.fluid_list.spec();
+        (self.skin.skin() > 0.0 && spec.periodic().iter().any(|&p| p)).then(|| spec.clone())
     }
 
     /// Whether the fluid index matches the positions (no move since the last refresh).
@@ -576,8 +588,7 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
                 .map(|c| Vector::<D>::from_fn(|k, _| c[k]))
                 .collect();
             frame.fluid_list.build(&built);
-            let order = frame.fluid_list.order();
-            if order.iter().enumerate().all(|(i, &k)| i as u32 == k) {
+            if frame.fluid_list.order_is_identity() {
                 frame.fluid_list.mark_sorted();
                 frame.skin.record(&built);
             }

@@ -237,6 +237,12 @@ impl<const D: usize> GridSpec<D> {
         self.minimum_image(&mut d);
         d
     }
+
+    /// `target` moved by whole periods to its image nearest `current`.
+    #[inline(always)]
+    pub fn nearest_image(&self, target: &Vector<D>, current: &Vector<D>) -> Vector<D> {
+        current + self.displacement(target, current)
+    }
 }
 
 /// A cell-linked list of one point set on a [`GridSpec`].
@@ -376,7 +382,8 @@ impl<const D: usize> CellList<D> {
         &self.order
     }
 
-    fn order_is_identity(&self) -> bool {
+    /// Whether the last build left the points in their order (an already sorted set).
+    pub fn order_is_identity(&self) -> bool {
         self.order.iter().enumerate().all(|(i, &k)| i as u32 == k)
     }
 
