@@ -44,6 +44,11 @@ pub const A: f64 = 0.146;
 pub const TANK_LENGTH: f64 = 4.0;
 /// End time in `T = t sqrt(2 g / a)`: the front reaches the right wall (CASES.md).
 pub const T_END: f64 = 3.3;
+/// The walls rise this many tank heights (the tank is twice the column high). Past the front's
+/// arrival the run-up jet on the right wall rises beyond the tank's height: with isph at N = 40
+/// a splash particle crossed 4 a at t sqrt(g/a) = 2.96 and left the domain, ending the run that
+/// compares the back wall's residual height to t sqrt(g/a) = 3 (issue 14).
+pub const HEADROOM: f64 = 3.0;
 /// `front_rms`, `front_rms_mps` and the delay fit use the reference points with `Z` below this.
 pub const Z_MAX: f64 = 3.8;
 /// The delay fit (`front_shift`) uses the Martin & Moyce points from this `T` on.
@@ -246,10 +251,7 @@ impl Case<2> for DamBreak {
         export_case(self, params, resolution, |setup| {
             Ok(BoxLayout {
                 min: [0.0, 0.0],
-                max: [
-                    derived(setup, "tank_length")?,
-                    derived(setup, "tank_height")?,
-                ],
+                max: [derived(setup, "tank_length")?, derived(setup, "wall_top")?],
                 sides: vec!["left", "right", "bottom"],
                 lid: None,
                 fluid: (
@@ -276,8 +278,10 @@ impl Case<2> for DamBreak {
         let dx = A / resolution as f64;
         let column = (aspect * A / dx).round().max(1.0) * dx;
         let length = TANK_LENGTH * A;
-        // Walls twice the column high: the run-up on the right wall stays inside.
+        // The tank is twice the column high; its walls rise HEADROOM times that, so the run-up
+        // on the right wall stays inside when a run goes on past the front's arrival.
         let height = 2.0 * column;
+        let wall_top = HEADROOM * height;
         let mut pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(A, column), dx);
         jitter(&mut pts, perturb(params)?, dx, None);
         let fluid = fluid_from_positions(
@@ -287,7 +291,7 @@ impl Case<2> for DamBreak {
             |_| Vector::zeros(),
             |x| RHO0 * G * (column - x[1]),
         );
-        let tank = open_tank(length, height, dx, RHO0);
+        let tank = open_tank(length, wall_top, dx, RHO0);
         let u_ref = (2.0 * G * column).sqrt();
         let c0 = 10.0 * u_ref;
         let time_scale = (A / (2.0 * G)).sqrt();
@@ -326,6 +330,7 @@ impl Case<2> for DamBreak {
             ("column_height", column),
             ("tank_length", length),
             ("tank_height", height),
+            ("wall_top", wall_top),
             ("u_ref", u_ref),
         ]);
         derived.insert(
@@ -574,6 +579,13 @@ mod tests {
         assert!(sc.c0 >= 10.0 * (2.0 * G * 2.0 * A).sqrt() - 1e-9);
         assert!((sc.t_end * (2.0 * G / A).sqrt() - T_END).abs() < 1e-12);
         let dx = sc.dx;
+        // The walls rise HEADROOM tank heights (4 a at aspect 2), and the domain with them.
+        let wall_top = sc.walls.x.iter().map(|x| x[1]).fold(f64::MIN, f64::max);
+        assert!(
+            wall_top > HEADROOM * 4.0 * A - dx,
+            "walls end at {wall_top}"
+        );
+        assert!(sc.domain_max[1] >= wall_top);
         let spec = GridSpec::new(
             sc.domain_min,
             sc.domain_max,
