@@ -159,28 +159,44 @@ fn a_jittered_tank_keeps_its_water() {
     );
 }
 
+/// The residual height on the left wall, `(tau, H)` rows of `height.csv`.
+fn height_curve(out: &std::path::Path) -> Vec<(f64, f64)> {
+    let text = std::fs::read_to_string(out.join("height.csv")).expect("height.csv");
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let mut it = l.split(',').map(|v| v.parse::<f64>().unwrap());
+            (it.next().unwrap(), it.next().unwrap())
+        })
+        .collect()
+}
+
+/// `curve` at `tau`, linear between its samples (`tau` inside its range).
+fn height_at(curve: &[(f64, f64)], tau: f64) -> f64 {
+    let i = curve
+        .partition_point(|c| c.0 < tau)
+        .clamp(1, curve.len() - 1);
+    let ((t0, h0), (t1, h1)) = (curve[i - 1], curve[i]);
+    h0 + (h1 - h0) * (tau - t0) / (t1 - t0)
+}
+
 /// The back wall (issue 14): the water column must slide down the left wall as it collapses,
-/// not leave it. With the threshold on div r alone, the residual height at N = 40 fell by
-/// 0.35 from one sample to the next at tau = 1.72 and reached 0.11; with the scan it declines
-/// smoothly (at most 0.004 a sample) to 0.39 at the case's end (wcsph: 0.43), within 0.04 of
-/// wcsph's over the run. Lower resolutions do not show the drop, hence N = 40 (about 20 s).
+/// not leave it, and isph's residual height H(tau) must stay within 0.05 of wcsph's over
+/// tau <= 3 at N = 40. With the threshold on div r alone, H fell by 0.35 from one sample to
+/// the next at tau = 1.72 and reached 0.11; with the scan it declines smoothly (at most 0.004
+/// a sample) to 0.39 at the case's end (wcsph: 0.43). Both run past the case's end to
+/// t = 0.37 s (tau = 3.03), where isph stays within 0.034 of wcsph (the walls' headroom keeps
+/// the run-up inside). Lower resolutions do not show the drop, hence N = 40 (about 30 s).
 #[test]
 fn the_dam_break_column_keeps_touching_the_back_wall() {
+    const T_END: f64 = 0.37;
     let mut curve = Vec::new();
-    let s = run_isph_with("dam-break", 40, None, &[], &[], |out| {
-        let text = std::fs::read_to_string(out.join("height.csv")).expect("height.csv");
-        curve = text
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let mut it = l.split(',').map(|v| v.parse::<f64>().unwrap());
-                (it.next().unwrap(), it.next().unwrap())
-            })
-            .collect();
+    let s = run_isph_with("dam-break", 40, Some(T_END), &[], &[], |out| {
+        curve = height_curve(out);
     });
-    assert_stable_with_finite_metrics(&s);
+    assert!(s.stable, "isph: {:?}", s.failure);
     let &(tau_end, _) = curve.last().expect("a height curve");
-    assert!(tau_end > 2.2, "the curve ends at tau = {tau_end}");
+    assert!(tau_end > 3.0, "the curve ends at tau = {tau_end}");
     for w in curve.windows(2) {
         let ((t0, h0), (t1, h1)) = (w[0], w[1]);
         assert!(
@@ -188,8 +204,37 @@ fn the_dam_break_column_keeps_touching_the_back_wall() {
             "H falls from {h0} to {h1} between tau = {t0} and {t1}"
         );
     }
-    let lowest = curve.iter().map(|c| c.1).fold(f64::INFINITY, f64::min);
-    assert!(lowest > 0.3, "H falls to {lowest}");
+    // Up to the case's own end (tau = T / sqrt 2).
+    let case_end = cases::dam_break::T_END / 2f64.sqrt();
+    let lowest = curve
+        .iter()
+        .filter(|c| c.0 <= case_end)
+        .map(|c| c.1)
+        .fold(f64::INFINITY, f64::min);
+    assert!(lowest > 0.3, "H falls to {lowest} by tau = {case_end}");
+    let out = std::env::temp_dir().join(format!("bench-suite-backwall-{}", std::process::id()));
+    let req = RunRequest {
+        case: "dam-break".into(),
+        variant: "wcsph".into(),
+        resolution: Some(40),
+        t_end: Some(T_END),
+        out: Some(out.clone()),
+        ..Default::default()
+    };
+    let w = run(&req).expect("wcsph runs the dam break").summary;
+    let reference = height_curve(&out);
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(w.stable, "wcsph: {:?}", w.failure);
+    let t_ref = (reference[0].0, reference.last().unwrap().0);
+    let (worst, at) = curve
+        .iter()
+        .filter(|c| c.0 <= 3.0 && c.0 >= t_ref.0 && c.0 <= t_ref.1)
+        .map(|&(t, h)| ((h - height_at(&reference, t)).abs(), t))
+        .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    assert!(
+        worst < 0.05,
+        "isph's H is {worst} off wcsph's at tau = {at}"
+    );
 }
 
 /// Issue 14: isph's dam-break pressure was noise (particle pressures spanning +-1.5e5 Pa
