@@ -46,8 +46,8 @@ pub const TANK_LENGTH: f64 = 4.0;
 pub const T_END: f64 = 3.3;
 /// The walls rise this many tank heights (the tank is twice the column high). Past the front's
 /// arrival the run-up jet on the right wall rises beyond the tank's height: with isph at N = 40
-/// a splash particle crossed 4 a at t sqrt(g/a) = 2.96 and left the domain, ending the run that
-/// compares the back wall's residual height to t sqrt(g/a) = 3 (issue 14).
+/// a splash particle crossed 4 a at t = 0.367 s (t sqrt(g/a) = 3.01) and left the domain, ending
+/// the run that compares the back wall's residual height up to t sqrt(g/a) = 3 (issue 14).
 pub const HEADROOM: f64 = 3.0;
 /// `front_rms`, `front_rms_mps` and the delay fit use the reference points with `Z` below this.
 pub const Z_MAX: f64 = 3.8;
