@@ -5,6 +5,8 @@
 //! that time. Each run takes well under a second on 2 cores (dam-break-impact the longest).
 
 use bench_suite::cases::{self, CASES};
+use bench_suite::metrics::interpolate;
+use bench_suite::reference::Table;
 use bench_suite::run::{run, RunRequest, RunSummary};
 use bench_suite::variants::cannot_run;
 
@@ -159,25 +161,12 @@ fn a_jittered_tank_keeps_its_water() {
     );
 }
 
-/// The residual height on the left wall, `(tau, H)` rows of `height.csv`.
-fn height_curve(out: &std::path::Path) -> Vec<(f64, f64)> {
+/// The residual height on the left wall, `height.csv` as its `tau` and `H` columns.
+fn height_curve(out: &std::path::Path) -> (Vec<f64>, Vec<f64>) {
     let text = std::fs::read_to_string(out.join("height.csv")).expect("height.csv");
-    text.lines()
-        .skip(1)
-        .map(|l| {
-            let mut it = l.split(',').map(|v| v.parse::<f64>().unwrap());
-            (it.next().unwrap(), it.next().unwrap())
-        })
-        .collect()
-}
-
-/// `curve` at `tau`, linear between its samples (`tau` inside its range).
-fn height_at(curve: &[(f64, f64)], tau: f64) -> f64 {
-    let i = curve
-        .partition_point(|c| c.0 < tau)
-        .clamp(1, curve.len() - 1);
-    let ((t0, h0), (t1, h1)) = (curve[i - 1], curve[i]);
-    h0 + (h1 - h0) * (tau - t0) / (t1 - t0)
+    let t = Table::parse(&text).expect("height.csv parses");
+    assert_eq!(t.headers, ["tau", "H"]);
+    t.rows.iter().map(|r| (r[0], r[1])).unzip()
 }
 
 /// The back wall (issue 14): the water column must slide down the left wall as it collapses,
@@ -190,26 +179,30 @@ fn height_at(curve: &[(f64, f64)], tau: f64) -> f64 {
 #[test]
 fn the_dam_break_column_keeps_touching_the_back_wall() {
     const T_END: f64 = 0.37;
-    let mut curve = Vec::new();
+    let (mut tau, mut h) = (Vec::new(), Vec::new());
     let s = run_isph_with("dam-break", 40, Some(T_END), &[], &[], |out| {
-        curve = height_curve(out);
+        (tau, h) = height_curve(out);
     });
-    assert!(s.stable, "isph: {:?}", s.failure);
-    let &(tau_end, _) = curve.last().expect("a height curve");
+    assert_stable_with_finite_metrics(&s);
+    let &tau_end = tau.last().expect("a height curve");
     assert!(tau_end > 3.0, "the curve ends at tau = {tau_end}");
-    for w in curve.windows(2) {
-        let ((t0, h0), (t1, h1)) = (w[0], w[1]);
+    for k in 1..tau.len() {
         assert!(
-            h0 - h1 < 0.02,
-            "H falls from {h0} to {h1} between tau = {t0} and {t1}"
+            h[k - 1] - h[k] < 0.02,
+            "H falls from {} to {} between tau = {} and {}",
+            h[k - 1],
+            h[k],
+            tau[k - 1],
+            tau[k]
         );
     }
     // Up to the case's own end (tau = T / sqrt 2).
     let case_end = cases::dam_break::T_END / 2f64.sqrt();
-    let lowest = curve
+    let lowest = tau
         .iter()
-        .filter(|c| c.0 <= case_end)
-        .map(|c| c.1)
+        .zip(&h)
+        .filter(|c| *c.0 <= case_end)
+        .map(|c| *c.1)
         .fold(f64::INFINITY, f64::min);
     assert!(lowest > 0.3, "H falls to {lowest} by tau = {case_end}");
     let out = std::env::temp_dir().join(format!("bench-suite-backwall-{}", std::process::id()));
@@ -222,15 +215,21 @@ fn the_dam_break_column_keeps_touching_the_back_wall() {
         ..Default::default()
     };
     let w = run(&req).expect("wcsph runs the dam break").summary;
-    let reference = height_curve(&out);
+    let (tau_w, h_w) = height_curve(&out);
     let _ = std::fs::remove_dir_all(&out);
     assert!(w.stable, "wcsph: {:?}", w.failure);
-    let t_ref = (reference[0].0, reference.last().unwrap().0);
-    let (worst, at) = curve
+    let gaps: Vec<(f64, f64)> = tau
         .iter()
-        .filter(|c| c.0 <= 3.0 && c.0 >= t_ref.0 && c.0 <= t_ref.1)
-        .map(|&(t, h)| ((h - height_at(&reference, t)).abs(), t))
+        .zip(&h)
+        .filter(|c| *c.0 <= 3.0)
+        .filter_map(|(&t, &hi)| interpolate(&tau_w, &h_w, t).map(|hw| ((hi - hw).abs(), t)))
+        .collect();
+    // Both curves cover tau <= 3 (about 400 samples of isph's).
+    assert!(gaps.len() > 300, "{} samples compared", gaps.len());
+    let (worst, at) = gaps
+        .into_iter()
         .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    println!("isph's H within {worst} of wcsph's (at tau = {at})");
     assert!(
         worst < 0.05,
         "isph's H is {worst} off wcsph's at tau = {at}"
