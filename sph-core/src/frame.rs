@@ -30,20 +30,23 @@ use crate::solver::{Fields, OptionMap, Probe, Solver, SolverError, StepInfo, Tim
 use crate::time::RunClock;
 use std::time::Instant;
 
+/// What `kernel` chooses, in both of its declarations.
+const KERNEL_HELP: &str = "smoothing kernel shape";
+/// What `hdx` sets, and its range, in both of its declarations.
+const HDX_HELP: &str = "smoothing length over particle spacing";
+const HDX_RANGE: Range = Range::open(0.5, 4.0);
+/// `h / dx` by default ([`HDX`]), and with any kernel but the quintic spline under
+/// [`kernel_under_gravity`].
+pub const HDX_DEFAULT: f64 = 1.5;
+/// `h / dx` of the quintic spline under [`kernel_under_gravity`].
+pub const HDX_QUINTIC: f64 = 0.9;
+
 /// `kernel`, declared once for every kernel method.
-pub const KERNEL: OptionSpec = OptionSpec::choice::<crate::kernel::KernelChoice>(
-    "kernel",
-    "wendland-c2",
-    "smoothing kernel shape",
-);
+pub const KERNEL: OptionSpec =
+    OptionSpec::choice::<crate::kernel::KernelChoice>("kernel", "wendland-c2", KERNEL_HELP);
 
 /// `hdx`, declared once for every kernel method.
-pub const HDX: OptionSpec = OptionSpec::real(
-    "hdx",
-    Range::open(0.5, 4.0),
-    1.5,
-    "smoothing length over particle spacing",
-);
+pub const HDX: OptionSpec = OptionSpec::real("hdx", HDX_RANGE, HDX_DEFAULT, HDX_HELP);
 
 /// `kernel` for a method whose default kernel follows the scene's gravity
 /// ([`kernel_under_gravity`]).
@@ -51,15 +54,16 @@ pub const KERNEL_UNDER_GRAVITY: OptionSpec =
     OptionSpec::choice_from_scene::<crate::kernel::KernelChoice>(
         "kernel",
         "quintic-spline with gravity, else wendland-c2",
-        "smoothing kernel shape",
+        KERNEL_HELP,
     );
 
-/// `hdx` with [`KERNEL_UNDER_GRAVITY`]: its default follows the kernel.
+/// `hdx` with [`KERNEL_UNDER_GRAVITY`]: its default follows the kernel ([`HDX_QUINTIC`],
+/// else [`HDX_DEFAULT`]).
 pub const HDX_OF_KERNEL: OptionSpec = OptionSpec::real_from_scene(
     "hdx",
-    Range::open(0.5, 4.0),
+    HDX_RANGE,
     "0.9 with the quintic spline, else 1.5",
-    "smoothing length over particle spacing",
+    HDX_HELP,
 );
 
 /// The kernel and `h / dx` of a run, with the defaults of [`KERNEL_UNDER_GRAVITY`] and
@@ -85,9 +89,9 @@ pub fn kernel_under_gravity<const D: usize>(
     let hdx = opts.real_or(
         &HDX_OF_KERNEL,
         if kernel == KernelChoice::QuinticSpline {
-            0.9
+            HDX_QUINTIC
         } else {
-            1.5
+            HDX_DEFAULT
         },
     )?;
     Ok((kernel, hdx))
@@ -701,8 +705,22 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
 mod tests {
     use super::*;
     use crate::kernel::WendlandC2;
+    use crate::options::OptionDefault;
     use crate::samples::{hydrostatic_tank, taylor_green};
     use crate::time::StepLimits;
+
+    /// The `hdx` default that `list` states is the one [`kernel_under_gravity`] applies.
+    #[test]
+    fn the_stated_hdx_defaults_are_the_applied_ones() {
+        let OptionDefault::Scene(text) = HDX_OF_KERNEL.default else {
+            panic!("hdx under gravity has a scene default")
+        };
+        assert_eq!(
+            text,
+            format!("{HDX_QUINTIC} with the quintic spline, else {HDX_DEFAULT}")
+        );
+        assert!(matches!(HDX.default, OptionDefault::Real(v) if v == HDX_DEFAULT));
+    }
 
     /// The smallest method on the frame: particles stream at their velocity, nothing else.
     /// Its whole code is the struct and the two trait impls below.
