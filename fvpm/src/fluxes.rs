@@ -86,11 +86,52 @@ impl<const D: usize> Default for Node<D> {
 }
 
 impl<const D: usize> Node<D> {
+    /// The node of a particle's own state (no gradient, the transport velocity its velocity).
+    pub fn of_state(v: Vector<D>, p: f64, rho: f64, eos: &EquationOfState) -> Self {
+        let c = eos.sound_speed(rho);
+        Self {
+            v,
+            v0: v,
+            p,
+            rho,
+            inv_c2: 1.0 / (c * c),
+            grad_v: Mat::zeros(),
+        }
+    }
+
     /// A Riemann side from a pressure `p` at the interface, as a density through the EOS
     /// linearised about this particle, and a normal velocity `u`.
     #[inline(always)]
     fn side(&self, p: f64, u: f64) -> Side {
         Side::linearised(self.rho, self.p, self.inv_c2, p, u)
+    }
+
+    /// The pressure at a wall face `offset` away along `axis` (`sign` the outward direction
+    /// of the face): the star pressure of the partial Riemann problem between this particle,
+    /// its pressure carried to the face along the hydrostatic profile (`gravity` the component
+    /// along the axis), and its mirror state (the normal velocity reversed).
+    #[inline(always)]
+    pub fn face_pressure(
+        &self,
+        riemann: RiemannChoice,
+        eos: &EquationOfState,
+        gravity: f64,
+        axis: usize,
+        offset: f64,
+        sign: f64,
+    ) -> f64 {
+        let p = self.p + self.rho * gravity * offset;
+        let u = self.v[axis] * sign;
+        let side = self.side(p, u);
+        star_pressure(
+            riemann,
+            eos,
+            side,
+            Side {
+                rho: side.rho,
+                u: -u,
+            },
+        )
     }
 }
 
@@ -405,18 +446,7 @@ impl<const D: usize> FluxPass<'_, D> {
             let (area, sign) = (bw[a].abs(), bw[a].signum());
             let face = self.walls.face_position(a, bw[a]);
             let offset = face - self.x[i][a];
-            let p = me.p + me.rho * self.gravity[a] * offset;
-            let u = me.v[a] * sign;
-            let side = me.side(p, u);
-            let p_star = star_pressure(
-                self.riemann,
-                self.eos,
-                side,
-                Side {
-                    rho: side.rho,
-                    u: -u,
-                },
-            );
+            let p_star = me.face_pressure(self.riemann, self.eos, self.gravity[a], a, offset, sign);
             let mut at_face = self.x[i];
             at_face[a] = face;
             dq[a] -= sign * area * (p_star + self.potential(&at_face));

@@ -363,6 +363,38 @@ impl<K: KernelShape, const D: usize> Method<K, D> for Fvpm<K, D> {
         self.geometry_valid = false;
         self.stored = ParticleSet::new();
     }
+
+    /// The pressure of the boundary flux at `x` on the nearest box face: the partition of
+    /// unity of the supports at that point weighting each covering particle's wall pressure,
+    /// `sum_i psi_i(x) p*_i` with `psi_i = W_i(x) / sum_j W_j(x)` and `p*_i` the star pressure
+    /// of its partial Riemann problem against the face ([`Node::face_pressure`], the pressure
+    /// of its wall flux). `None` while no support covers the point.
+    fn wall_pressure(&self, frame: &Frame<K, D>, x: &Vector<D>) -> Option<f64> {
+        let (axis, sign) = self.walls.nearest_face(x)?;
+        let face = self.walls.face_position(axis, sign);
+        let radius = self.opts.radius * frame.dx;
+        let top_hat = self.opts.geometry == GeometryChoice::TopHat;
+        let support = sph_core::Kernel::<K, D>::new(radius / K::SUPPORT);
+        let f = &frame.fluid;
+        let (sw, sp) =
+            frame
+                .fluid_list
+                .fold_neighbours(x, &f.x, radius, (0.0, 0.0), |(sw, sp), i, _, r| {
+                    let w = if top_hat { 1.0 } else { support.w(r) };
+                    let node = Node::of_state(f.v[i], f.p[i], f.rho[i], &frame.eos);
+                    let offset = face - f.x[i][axis];
+                    let p = node.face_pressure(
+                        self.opts.riemann,
+                        &frame.eos,
+                        self.gravity[axis],
+                        axis,
+                        offset,
+                        sign,
+                    );
+                    (sw + w, sp + w * p)
+                });
+        (sw > 0.0).then(|| sp / sw)
+    }
 }
 
 impl<K: KernelShape, const D: usize> FromOptions<K, D> for Fvpm<K, D> {

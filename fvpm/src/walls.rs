@@ -103,6 +103,22 @@ impl<const D: usize> BoxWalls<D> {
         self.velocity[axis][usize::from(outward > 0.0)]
     }
 
+    /// The walled face nearest to `x`: its axis and outward direction (`+1` the upper face,
+    /// `-1` the lower), `None` when every axis is periodic.
+    pub fn nearest_face(&self, x: &Vector<D>) -> Option<(usize, f64)> {
+        let d = &self.domain;
+        (0..D)
+            .filter(|&a| !d.periodic()[a])
+            .flat_map(|a| {
+                [
+                    (a, -1.0, (x[a] - d.min()[a]).abs()),
+                    (a, 1.0, (d.max()[a] - x[a]).abs()),
+                ]
+            })
+            .min_by(|p, q| p.2.total_cmp(&q.2))
+            .map(|(a, sign, _)| (a, sign))
+    }
+
     /// The coordinate of the face an outward boundary vector component points to.
     #[inline(always)]
     pub fn face_position(&self, axis: usize, outward: f64) -> f64 {

@@ -48,47 +48,64 @@ pub fn extrapolate_wall_state<K: KernelShape, const D: usize>(
     slip: WallSlip,
     out: &mut [WallState<D>],
 ) {
-    let h = kernel.support();
     let (wx, wv) = (&walls.x, &walls.v);
     let g = accel.unwrap_or_else(Vector::zeros);
     par_gather(out, |w, o| {
-        let (sw, sp, srx, sv) = fluid_list.fold_neighbours(
-            &wx[w],
-            &fluid.x,
-            h,
-            (0.0, 0.0, Vector::<D>::zeros(), Vector::<D>::zeros()),
-            |(sw, sp, srx, sv), f, d, r| {
-                let wk = kernel.w(r);
-                (
-                    sw + wk,
-                    sp + fluid.p[f] * wk,
-                    srx + d * (fluid.rho[f] * wk),
-                    sv + fluid.v[f] * wk,
-                )
-            },
-        );
-        *o = if sw > 1e-12 * kernel.w(0.0) {
-            let a = wall_accel.map_or(g, |aw| g - aw[w]);
-            let p = (sp + a.dot(&srx)) / sw;
-            let v_fluid = sv / sw;
-            WallState {
-                p,
-                rho: eos.density(p),
-                v_visc: match slip {
-                    WallSlip::NoSlip => wv[w] * 2.0 - v_fluid,
-                    WallSlip::FreeSlip => v_fluid,
-                },
-                wetted: true,
-            }
-        } else {
-            WallState {
-                p: eos.background(),
-                rho: eos.rho0(),
-                v_visc: wv[w],
-                wetted: false,
-            }
-        };
+        let a = wall_accel.map_or(g, |aw| g - aw[w]);
+        *o = extrapolate_one(&wx[w], &wv[w], a, fluid, fluid_list, kernel, eos, slip);
     });
+}
+
+/// The state of one wall particle at `x` moving at `v` (Adami et al. 2012): `a` is the body
+/// acceleration less the wall's own (`g - a_w`). The rest state (background pressure, rho0,
+/// the wall velocity) where no fluid particle is within the support.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn extrapolate_one<K: KernelShape, const D: usize>(
+    x: &Vector<D>,
+    v: &Vector<D>,
+    a: Vector<D>,
+    fluid: &ParticleSet<D>,
+    fluid_list: &CellList<D>,
+    kernel: &Kernel<K, D>,
+    eos: &EquationOfState,
+    slip: WallSlip,
+) -> WallState<D> {
+    let (sw, sp, srx, sv) = fluid_list.fold_neighbours(
+        x,
+        &fluid.x,
+        kernel.support(),
+        (0.0, 0.0, Vector::<D>::zeros(), Vector::<D>::zeros()),
+        |(sw, sp, srx, sv), f, d, r| {
+            let wk = kernel.w(r);
+            (
+                sw + wk,
+                sp + fluid.p[f] * wk,
+                srx + d * (fluid.rho[f] * wk),
+                sv + fluid.v[f] * wk,
+            )
+        },
+    );
+    if sw > 1e-12 * kernel.w(0.0) {
+        let p = (sp + a.dot(&srx)) / sw;
+        let v_fluid = sv / sw;
+        WallState {
+            p,
+            rho: eos.density(p),
+            v_visc: match slip {
+                WallSlip::NoSlip => v * 2.0 - v_fluid,
+                WallSlip::FreeSlip => v_fluid,
+            },
+            wetted: true,
+        }
+    } else {
+        WallState {
+            p: eos.background(),
+            rho: eos.rho0(),
+            v_visc: *v,
+            wetted: false,
+        }
+    }
 }
 
 #[cfg(test)]

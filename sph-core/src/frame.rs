@@ -403,6 +403,21 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
         );
     }
 
+    /// The wall pressure sensor at `x` over the fluid and the wall particles
+    /// ([`crate::sensors::wall_pressure`]).
+    pub fn wall_pressure_sensor(&self, x: &Vector<D>) -> Option<f64> {
+        let input = crate::sensors::WallSensorInput {
+            fluid: &self.fluid,
+            fluid_list: &self.fluid_list,
+            walls: &self.walls,
+            wall_list: &self.wall_list,
+            kernel: &self.kernel,
+            eos: &self.eos,
+            accel: self.accel,
+        };
+        crate::sensors::wall_pressure(&input, x)
+    }
+
     /// The wall particles when the scene has walls, else an empty slice (a fold over them
     /// then does nothing).
     pub fn wall_positions(&self) -> &[Vector<D>] {
@@ -489,6 +504,13 @@ pub trait Method<K: KernelShape, const D: usize>: Send + Sized {
     /// Method statistics that are not seconds ([`Solver::run_stats`]).
     fn run_stats(&self) -> Vec<(&'static str, f64)> {
         Vec::new()
+    }
+
+    /// The pressure a wall pressure sensor at `x` reads ([`Solver::wall_pressure`]): by
+    /// default over the fluid and the wall particles ([`Frame::wall_pressure_sensor`]); a
+    /// method whose walls are not particles reads its own boundary.
+    fn wall_pressure(&self, frame: &Frame<K, D>, x: &Vector<D>) -> Option<f64> {
+        frame.wall_pressure_sensor(x)
     }
 }
 
@@ -698,6 +720,10 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
     fn probe(&self, x: &Vector<D>) -> Option<Probe<D>> {
         let f = &self.frame;
         crate::operators::shepard_probe(x, &f.fluid, &f.fluid_list, &f.kernel)
+    }
+
+    fn wall_pressure(&self, x: &Vector<D>) -> Option<f64> {
+        self.method.wall_pressure(&self.frame, x)
     }
 }
 

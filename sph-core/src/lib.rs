@@ -7,6 +7,7 @@
 //! | [`neighbours`] | cell-linked lists, periodic minimum image, Verlet skin, parallel gather |
 //! | [`pairs`] | symmetric pair sweeps: each pair evaluated once for both particles, in parallel and deterministic |
 //! | [`samples`] | small reference scenes for unit tests and benchmarks |
+//! | [`sensors`] | wall pressure sensors and height gauges |
 //! | [`scene`] | scenes: domain, particles, walls, physics switches |
 //! | [`boundary`] | wall particles: Adami pressure extrapolation, no-slip / free-slip |
 //! | [`geometry`] | lattice fills (box, sphere, polygon), wall layers |
@@ -43,6 +44,7 @@ pub mod reconstruction;
 pub mod riemann;
 pub mod samples;
 pub mod scene;
+pub mod sensors;
 pub mod solver;
 pub mod terms;
 pub mod time;

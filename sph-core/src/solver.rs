@@ -138,6 +138,9 @@ pub trait Solver<const D: usize> {
     /// Interpolation of the fluid velocity and pressure at a point (Shepard-normalised kernel
     /// sum over fluid particles); `None` where no fluid particle is within the support.
     fn probe(&self, x: &crate::particles::Vector<D>) -> Option<Probe<D>>;
+    /// The pressure a transducer at `x` on a wall face reads ([`crate::sensors`]); `None`
+    /// while it is dry.
+    fn wall_pressure(&self, x: &crate::particles::Vector<D>) -> Option<f64>;
 }
 
 /// Interpolated fluid values at a point.

@@ -1,6 +1,8 @@
 //! dam-break-impact: a column H high and 2H long collapses in a tank 5.366 H long and hits
-//! the right wall (Colagrossi & Landrini 2003); the wall pressure at y = 0.2 H is compared
-//! with Buchner's (2002) measurements, time scaled as `t sqrt(g / H)` (the data file's note).
+//! the right wall (Colagrossi & Landrini 2003); the wall pressure at y = 0.2 H, read by a wall
+//! pressure sensor (`sph_core::sensors`: over the fluid and the wall particles, as a
+//! transducer on the face), is compared with Buchner's (2002) measurements, time scaled as
+//! `t sqrt(g / H)` (the data file's note).
 
 use super::user_scene::{derived, export_case, BoxLayout};
 use super::{json_values, metric_map, open_tank, Case, CaseInfo, Curve, Observer, Outcome, Setup};
@@ -23,7 +25,7 @@ pub const H: f64 = 0.6;
 pub const TANK_LENGTH: f64 = 5.366;
 /// Tank height over H.
 pub const TANK_HEIGHT: f64 = 3.0;
-/// Probe height over H, on the right wall.
+/// Height over H of the wall pressure sensor on the right wall's face.
 pub const PROBE_Y: f64 = 0.2;
 /// End time in `t sqrt(g / H)`.
 pub const T_END: f64 = 7.5;
@@ -37,6 +39,10 @@ pub const AVERAGE_WIDTH: f64 = 0.02;
 /// WCSPH (at N = 50 a particle crossed the top of a 3 H wall at t sqrt(g/H) = 4) and would
 /// leave the domain; below 3 H the flow is the same.
 pub const HEADROOM: f64 = 3.0;
+/// The first impact's plateau, in `t sqrt(g / H)`, over which `first_plateau_error` compares
+/// the mean pressures (the second peak near 6 is cushioned by air in the experiment, which a
+/// single-phase model lacks).
+pub const FIRST_PLATEAU: (f64, f64) = (2.6, 3.2);
 /// Probe samples over the run (ten per averaging window).
 pub const SAMPLES: usize = 4000;
 
@@ -44,11 +50,11 @@ const PARAMS: &[ParamSpec] = &[];
 
 static INFO: CaseInfo = CaseInfo {
     name: "dam-break-impact",
-    summary: "dam break on a wall, probe pressure against Buchner (2002)",
+    summary: "dam break on a wall, wall pressure sensor against Buchner (2002)",
     resolution: "particles across the column height H",
     default_resolution: 40,
     params: PARAMS,
-    metrics: &["impact_time_error", "probe_rms"],
+    metrics: &["impact_time_error", "probe_rms", "first_plateau_error"],
 };
 
 /// The dam-break-impact case.
@@ -60,12 +66,42 @@ pub fn buchner() -> Vec<(f64, f64)> {
     t.rows.iter().map(|r| (r[0], r[1])).collect()
 }
 
-/// The metrics of a probe series `(t_star, p_star)`: `impact_time_error` (when the front
-/// arrives) and `probe_rms` (after the moving average, against Buchner).
-pub fn probe_metrics(t: &[f64], p: &[f64]) -> (Option<f64>, f64) {
+/// The metrics of a sensor series `(t_star, p_star)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProbeMetrics {
+    /// `impact_time_error`: when the front arrives (`None` if it never does).
+    pub impact: Option<f64>,
+    /// `probe_rms`: after the moving average, against Buchner.
+    pub rms: f64,
+    /// `first_plateau_error`: the mean over [`FIRST_PLATEAU`] against Buchner's (`None`
+    /// when the series does not cover it).
+    pub first_plateau: Option<f64>,
+}
+
+/// Plain mean of the values whose time lies in `[lo, hi]`; `None` if there is none.
+fn mean_over(points: impl IntoIterator<Item = (f64, f64)>, (lo, hi): (f64, f64)) -> Option<f64> {
+    let (sum, n) = points
+        .into_iter()
+        .filter(|(t, _)| (lo..=hi).contains(t))
+        .fold((0.0, 0usize), |(s, n), (_, p)| (s + p, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// The metrics of a sensor series `(t_star, p_star)` sampled at equal intervals.
+pub fn probe_metrics(t: &[f64], p: &[f64]) -> ProbeMetrics {
     let impact = first_rise(t, p, IMPACT_LEVEL).map(|ti| (ti - IMPACT_TIME).abs() / IMPACT_TIME);
     let smooth = moving_average(t, p, AVERAGE_WIDTH);
-    (impact, rms_against(t, &smooth, buchner()).0)
+    let covered = t.last().is_some_and(|&end| end >= FIRST_PLATEAU.1);
+    let simulated = mean_over(t.iter().copied().zip(p.iter().copied()), FIRST_PLATEAU);
+    let measured = mean_over(buchner(), FIRST_PLATEAU);
+    ProbeMetrics {
+        impact,
+        rms: rms_against(t, &smooth, buchner()).0,
+        first_plateau: match (covered, simulated, measured) {
+            (true, Some(s), Some(m)) => Some((s - m).abs()),
+            _ => None,
+        },
+    }
 }
 
 impl Case<2> for DamBreakImpact {
@@ -157,7 +193,7 @@ impl Case<2> for DamBreakImpact {
         Ok(Setup {
             scene,
             derived,
-            observer: Box::new(ProbeObserver {
+            observer: Box::new(SensorObserver {
                 at: Vector::<2>::new(length, PROBE_Y * H),
                 rows: Vec::new(),
             }),
@@ -165,17 +201,17 @@ impl Case<2> for DamBreakImpact {
     }
 }
 
-/// Records `probe_pressure.csv`.
-struct ProbeObserver {
+/// Records `probe_pressure.csv` from the wall pressure sensor (dry: the ambient 0).
+struct SensorObserver {
     at: Vector<2>,
     rows: Vec<Vec<f64>>,
 }
 
-impl Observer<2> for ProbeObserver {
+impl Observer<2> for SensorObserver {
     super::table_state!(rows);
 
     fn record(&mut self, solver: &dyn Solver<2>) {
-        let p = solver.probe(&self.at).map_or(0.0, |q| q.p);
+        let p = solver.wall_pressure(&self.at).unwrap_or(0.0);
         self.rows
             .push(vec![solver.time() * (G / H).sqrt(), p / (RHO0 * G * H)]);
     }
@@ -189,10 +225,13 @@ impl Observer<2> for ProbeObserver {
         if solver.is_some() {
             let t: Vec<f64> = self.rows.iter().map(|r| r[0]).collect();
             let p: Vec<f64> = self.rows.iter().map(|r| r[1]).collect();
-            let (impact, rms) = probe_metrics(&t, &p);
-            metrics = metric_map([("probe_rms", rms)]);
-            if let Some(e) = impact {
+            let m = probe_metrics(&t, &p);
+            metrics = metric_map([("probe_rms", m.rms)]);
+            if let Some(e) = m.impact {
                 metrics.insert("impact_time_error".into(), e);
+            }
+            if let Some(e) = m.first_plateau {
+                metrics.insert("first_plateau_error".into(), e);
             }
         }
         let curves = vec![Curve {
@@ -227,11 +266,21 @@ mod tests {
             .iter()
             .map(|&x| if x >= IMPACT_TIME { 0.55 } else { 0.0 })
             .collect();
-        let (impact, rms) = probe_metrics(&t, &p);
-        assert!(impact.unwrap() < 1e-3);
-        assert!(rms > 0.0 && rms < 0.2, "{rms}");
-        // A signal that never rises: no impact.
-        assert!(probe_metrics(&t, &vec![0.0; t.len()]).0.is_none());
+        let m = probe_metrics(&t, &p);
+        assert!(m.impact.unwrap() < 1e-3);
+        assert!(m.rms > 0.0 && m.rms < 0.2, "{}", m.rms);
+        // Buchner's points over the first plateau average 0.60 (the impact's peak); the step
+        // to 0.55 is off by the difference of the means.
+        let first = mean_over(b.iter().copied(), FIRST_PLATEAU).unwrap();
+        assert!((m.first_plateau.unwrap() - (0.55 - first).abs()).abs() < 1e-12);
+        assert!((first - 0.6023).abs() < 1e-4, "{first}");
+        // A signal that never rises: no impact, and the whole first plateau missed.
+        let dry = probe_metrics(&t, &vec![0.0; t.len()]);
+        assert!(dry.impact.is_none());
+        assert!((dry.first_plateau.unwrap() - first).abs() < 1e-12);
+        // A series that stops before the plateau's end has no plateau figure.
+        let k = t.partition_point(|&x| x < 3.0);
+        assert!(probe_metrics(&t[..k], &p[..k]).first_plateau.is_none());
     }
 
     #[test]

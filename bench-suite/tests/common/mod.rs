@@ -153,4 +153,8 @@ impl Solver<2> for Scripted {
             shepard: s,
         })
     }
+    /// The scripted walls carry no pressure: the sensor reads the fluid's probe.
+    fn wall_pressure(&self, x: &Vector<2>) -> Option<f64> {
+        self.probe(x).map(|q| q.p)
+    }
 }
