@@ -374,7 +374,7 @@ fn scene_command(a: &SceneArgs) -> Result<ExitCode> {
     if let Some(name) = &a.from_case {
         let case = crate::cases::find(name)?;
         let crate::cases::AnyCase::Two(c) = case else {
-            anyhow::bail!("'{name}' is 1D: scene files are 2D");
+            anyhow::bail!("'{name}' is {}D: scene files are 2D", case.dim());
         };
         let info = c.info();
         let params = crate::params::Params::new(info.name, info.params, &parse_pairs(&a.set)?)?;
@@ -392,7 +392,7 @@ fn scene_command(a: &SceneArgs) -> Result<ExitCode> {
                             c.scene_file(&p, c.info().default_resolution)
                                 .map(|_| c.info().name)
                         }
-                        crate::cases::AnyCase::One(_) => None,
+                        crate::cases::AnyCase::One(_) | crate::cases::AnyCase::Three(_) => None,
                     })
                     .collect::<Vec<_>>()
                     .join(", ")

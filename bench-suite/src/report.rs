@@ -80,6 +80,18 @@ fn buchner(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
 }
 
 /// The curve charts of a case (CASES.md curves against their references).
+/// The largest speed of a tank at rest over time (hydrostatic, 2D and 3D).
+fn spurious_speed() -> CurveSpec {
+    spec(
+        "max_velocity.csv",
+        "t",
+        "v",
+        "largest spurious speed",
+        "t (s)",
+        "max |u| (m/s)",
+    )
+}
+
 fn curve_specs(case: &str) -> Vec<CurveSpec> {
     match case {
         "taylor-green" => vec![CurveSpec {
@@ -138,14 +150,21 @@ fn curve_specs(case: &str) -> Vec<CurveSpec> {
                     "p (Pa)",
                 )
             },
-            spec(
-                "max_velocity.csv",
-                "t",
-                "v",
-                "largest spurious speed",
-                "t (s)",
-                "max |u| (m/s)",
-            ),
+            spurious_speed(),
+        ],
+        "hydrostatic-3d" => vec![
+            CurveSpec {
+                exact: Some("exact"),
+                ..spec(
+                    "pressure_profile.csv",
+                    "z",
+                    "p",
+                    "pressure on the vertical centre line x = y = 0.5 at t_end",
+                    "z (m)",
+                    "p (Pa)",
+                )
+            },
+            spurious_speed(),
         ],
         "dam-break" => vec![
             CurveSpec {

@@ -205,6 +205,9 @@ pub fn run(req: &RunRequest) -> Result<RunOutput> {
         AnyCase::Two(c) => run_with(c, req, &|scene, options| {
             variants::new_solver::<2>(&req.variant, scene, options)
         }),
+        AnyCase::Three(c) => run_with(c, req, &|scene, options| {
+            variants::new_solver::<3>(&req.variant, scene, options)
+        }),
     }
 }
 

@@ -368,6 +368,7 @@ fn case_t_end(any: &AnyCase, resolution: usize) -> Result<f64> {
     Ok(match any {
         AnyCase::One(c) => run::build(*c, &req)?.0.scene.t_end,
         AnyCase::Two(c) => run::build(*c, &req)?.0.scene.t_end,
+        AnyCase::Three(c) => run::build(*c, &req)?.0.scene.t_end,
     })
 }
 

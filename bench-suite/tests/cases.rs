@@ -26,6 +26,7 @@ fn every_case_builds_a_valid_scene_with_the_common_rules() {
         match c {
             AnyCase::One(case) => check(*case),
             AnyCase::Two(case) => check(*case),
+            AnyCase::Three(case) => check(*case),
         }
     }
 }

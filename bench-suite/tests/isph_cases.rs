@@ -23,6 +23,7 @@ const RESOLUTIONS: &[(&str, usize)] = &[
     ("poiseuille", 6),
     ("couette", 6),
     ("rotating-square", 10),
+    ("hydrostatic-3d", 6),
 ];
 
 /// A known isph blow-up at the resolution of [`RESOLUTIONS`]: the case, and the time (s)

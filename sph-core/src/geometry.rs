@@ -167,28 +167,34 @@ pub fn box_walls<const D: usize>(
     walls
 }
 
-/// An open-top tank `[0, width] x [0, height]` with walls left, right and at the bottom.
+/// An open-top tank: the box `[0, width]` on every horizontal axis and `[0, height]` on the
+/// last (vertical) one, with walls on every side but the top.
 #[derive(Clone, Debug, PartialEq)]
-pub struct OpenTank {
-    /// Wall particles (at rest, density rho0, mass rho0 dx^2, with normals).
-    pub walls: ParticleSet<2>,
+pub struct OpenTank<const D: usize> {
+    /// Wall particles (at rest, density rho0, mass rho0 dx^D, with normals).
+    pub walls: ParticleSet<D>,
     /// Lower corner of the domain (outside the wall layers).
-    pub domain_min: Vector<2>,
+    pub domain_min: Vector<D>,
     /// Upper corner of the domain (the tank top).
-    pub domain_max: Vector<2>,
+    pub domain_max: Vector<D>,
 }
 
-impl OpenTank {
+impl<const D: usize> OpenTank<D> {
     /// Wall particles on the fluid's cell-centred lattice of spacing `dx`, in `layers` layers.
     pub fn new(width: f64, height: f64, dx: f64, rho0: f64, layers: usize) -> Self {
-        let (lo, hi) = (Vector::<2>::zeros(), Vector::<2>::new(width, height));
-        let sides = [[true, true], [true, false]];
+        let mut hi = Vector::<D>::from_element(width);
+        hi[D - 1] = height;
+        let lo = Vector::<D>::zeros();
+        let mut sides = [[true, true]; D];
+        sides[D - 1][1] = false;
         let walls = box_walls(lo, hi, dx, rho0, layers, sides, |_| Vector::zeros());
         let ext = layers as f64 * dx;
+        let mut domain_max = hi.add_scalar(ext);
+        domain_max[D - 1] = height;
         Self {
             walls,
-            domain_min: Vector::<2>::new(-ext, -ext),
-            domain_max: Vector::<2>::new(width + ext, height),
+            domain_min: Vector::<D>::from_element(-ext),
+            domain_max,
         }
     }
 }
@@ -237,6 +243,40 @@ mod tests {
         let p = lattice_polygon(&tri, 0.01);
         let area = p.len() as f64 * 1e-4;
         assert!((area - 0.5).abs() < 0.01, "area {area}");
+    }
+
+    #[test]
+    fn a_3d_open_tank_has_five_walled_sides_with_normals_into_the_box() {
+        let (dx, layers) = (0.1, 3);
+        let t = OpenTank::<3>::new(1.0, 0.5, dx, 1000.0, layers);
+        // Floor: 3 layers x 16 x 16; four sides, 5 rows high: 2 x (16 + 10) x 3 x 5.
+        assert_eq!(t.walls.len(), 3 * 16 * 16 + 2 * (16 + 10) * 3 * 5);
+        assert!(t.walls.x.iter().all(|p| p[2] < 0.5));
+        assert!((t.domain_min - Vector::<3>::from_element(-0.3)).norm() < 1e-12);
+        assert!((t.domain_max - Vector::<3>::new(1.3, 1.3, 0.5)).norm() < 1e-12);
+        let normals = t.walls.vector(WALL_NORMAL).unwrap();
+        let (lo, hi) = (Vector::<3>::zeros(), Vector::<3>::new(1.0, 1.0, 0.5));
+        for (x, n) in t.walls.x.iter().zip(normals) {
+            assert!((n.norm() - 1.0).abs() < 1e-12);
+            // One spacing along the normal is nearer the box (or in it).
+            let gap = |y: &Vector<3>| (y - y.sup(&lo).inf(&hi)).norm();
+            assert!(gap(&(x + n * dx)) < gap(x), "{x:?} {n:?}");
+        }
+        // A floor particle under the middle points straight up; a bottom corner diagonally.
+        let k = t
+            .walls
+            .x
+            .iter()
+            .position(|p| (p - Vector::<3>::new(0.55, 0.55, -0.05)).norm() < 1e-9)
+            .unwrap();
+        assert!((normals[k] - Vector::<3>::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+        let c = t
+            .walls
+            .x
+            .iter()
+            .position(|p| (p - Vector::<3>::new(-0.05, -0.05, -0.05)).norm() < 1e-9)
+            .unwrap();
+        assert!((normals[c] - Vector::<3>::from_element(1.0 / 3f64.sqrt())).norm() < 1e-12);
     }
 
     #[test]

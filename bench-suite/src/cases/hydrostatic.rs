@@ -1,4 +1,7 @@
 //! hydrostatic: water at rest in an open tank must stay at rest with `p = rho0 g (H - y)`.
+//! The tank, its observer and its metrics are written once for any dimension
+//! ([`tank_at_rest`], [`RestObserver`]); `hydrostatic-3d` ([`super::hydrostatic_3d`]) is the
+//! same case in a 1 x 1 tank.
 
 use super::user_scene::{derived, export_case, BoxLayout};
 use super::{
@@ -23,10 +26,11 @@ pub const G: f64 = 9.81;
 pub const TANK_WIDTH: f64 = 2.0;
 /// Tank height.
 pub const TANK_HEIGHT: f64 = 1.0;
-/// Where the pressure profile is probed.
-pub const PROBE_X: f64 = 1.0;
+/// Where the pressure profile is probed: the middle of the nominal width.
+pub const PROBE_X: f64 = 0.5 * TANK_WIDTH;
 
-const PARAMS: &[ParamSpec] = &[
+/// The parameters of a tank at rest, in 2D and 3D.
+pub const PARAMS: &[ParamSpec] = &[
     ParamSpec {
         name: "depth",
         default: "0.9",
@@ -52,10 +56,12 @@ pub fn exact_pressure(depth: f64, y: f64) -> f64 {
     RHO0 * G * (depth - y)
 }
 
-/// The pressure profile on `x = PROBE_X` at the particle rows `y = (j + 1/2) dx`: rows
-/// `(y, p, exact)`, with `NaN` where the probe finds no fluid.
-pub fn pressure_profile(
-    probe: impl Fn(&Vector<2>) -> Option<Probe<2>>,
+/// The pressure profile on the vertical line through `centre` (every horizontal coordinate)
+/// at the particle rows `y = (j + 1/2) dx`: rows `(y, p, exact)`, with `NaN` where the probe
+/// finds no fluid.
+pub fn pressure_profile<const D: usize>(
+    probe: impl Fn(&Vector<D>) -> Option<Probe<D>>,
+    centre: f64,
     depth: f64,
     dx: f64,
 ) -> Vec<[f64; 3]> {
@@ -63,7 +69,9 @@ pub fn pressure_profile(
     (0..rows)
         .map(|j| {
             let y = (j as f64 + 0.5) * dx;
-            let p = probe(&Vector::<2>::new(PROBE_X, y)).map_or(f64::NAN, |q| q.p);
+            let mut x = Vector::<D>::from_element(centre);
+            x[D - 1] = y;
+            let p = probe(&x).map_or(f64::NAN, |q| q.p);
             [y, p, exact_pressure(depth, y)]
         })
         .collect()
@@ -98,88 +106,108 @@ impl Case<2> for Hydrostatic {
     }
 
     fn setup(&self, params: &Params, resolution: usize) -> Result<Setup<2>> {
-        let depth = params.f64_in("depth", 1e-3, 0.95 * TANK_HEIGHT)?;
-        anyhow::ensure!(
-            resolution >= 4,
-            "hydrostatic needs a resolution of at least 4, got {resolution}"
-        );
-        let dx = depth / resolution as f64;
-        // The width is a whole number of spacings so that the walls sit on the fluid lattice.
-        let width = (TANK_WIDTH / dx).round() * dx;
-        let height = (TANK_HEIGHT / dx).round() * dx;
-        let mut pts = lattice_box(Vector::<2>::zeros(), Vector::<2>::new(width, depth), dx);
-        jitter(&mut pts, perturb(params)?, dx, None);
-        let fluid = fluid_from_positions(
-            &pts,
-            dx,
-            RHO0,
-            |_| Vector::zeros(),
-            |x| exact_pressure(depth, x[1]),
-        );
-        let tank = open_tank(width, height, dx, RHO0);
-        let u_ref = (G * depth).sqrt();
-        let c0 = 10.0 * u_ref;
-        let t_end = 20.0 * (depth / G).sqrt();
-        let scene = Scene {
-            name: INFO.name.into(),
-            domain_min: tank.domain_min,
-            domain_max: tank.domain_max,
-            dx,
-            rho0: RHO0,
-            c0,
-            background_pressure: 0.0,
-            u_ref,
-            physics: Physics {
-                gravity: Some(Vector::<2>::new(0.0, -G)),
-                walls: true,
-                free_surface: true,
-                ..Default::default()
-            },
-            fluid,
-            walls: tank.walls,
-            t_end,
-        };
-        let derived = json_values([
-            ("c0", c0),
-            ("g", G),
-            ("rho0", RHO0),
-            ("dx", dx),
-            ("tank_width", width),
-            ("tank_height", height),
-            ("u_ref", u_ref),
-        ]);
-        let observer = RestObserver {
-            depth,
-            dx,
-            height,
-            rows: Vec::new(),
-        };
-        Ok(Setup {
-            scene,
-            derived,
-            observer: Box::new(observer),
-        })
+        tank_at_rest(&INFO, params, resolution, TANK_WIDTH)
     }
 }
 
-/// Records `max_velocity.csv`; at the end probes the pressure profile and the surface.
-struct RestObserver {
+/// Water of depth `depth` (the `depth` parameter) at rest in an open tank `nominal_width`
+/// wide on every horizontal axis (rounded to whole spacings, so that the walls sit on the
+/// fluid lattice) and [`TANK_HEIGHT`] high, gravity along the last axis; the observer probes
+/// the vertical line through the middle of the nominal width.
+pub fn tank_at_rest<const D: usize>(
+    info: &'static CaseInfo,
+    params: &Params,
+    resolution: usize,
+    nominal_width: f64,
+) -> Result<Setup<D>> {
+    let depth = params.f64_in("depth", 1e-3, 0.95 * TANK_HEIGHT)?;
+    anyhow::ensure!(
+        resolution >= 4,
+        "{} needs a resolution of at least 4, got {resolution}",
+        info.name
+    );
+    let dx = depth / resolution as f64;
+    let width = (nominal_width / dx).round() * dx;
+    let height = (TANK_HEIGHT / dx).round() * dx;
+    let mut top = Vector::<D>::from_element(width);
+    top[D - 1] = depth;
+    let mut pts = lattice_box(Vector::<D>::zeros(), top, dx);
+    jitter(&mut pts, perturb(params)?, dx, None);
+    let fluid = fluid_from_positions(
+        &pts,
+        dx,
+        RHO0,
+        |_| Vector::zeros(),
+        |x| exact_pressure(depth, x[D - 1]),
+    );
+    let tank = open_tank::<D>(width, height, dx, RHO0);
+    let u_ref = (G * depth).sqrt();
+    let c0 = 10.0 * u_ref;
+    let t_end = 20.0 * (depth / G).sqrt();
+    let mut gravity = Vector::<D>::zeros();
+    gravity[D - 1] = -G;
+    let scene = Scene {
+        name: info.name.into(),
+        domain_min: tank.domain_min,
+        domain_max: tank.domain_max,
+        dx,
+        rho0: RHO0,
+        c0,
+        background_pressure: 0.0,
+        u_ref,
+        physics: Physics {
+            gravity: Some(gravity),
+            walls: true,
+            free_surface: true,
+            ..Default::default()
+        },
+        fluid,
+        walls: tank.walls,
+        t_end,
+    };
+    let derived = json_values([
+        ("c0", c0),
+        ("g", G),
+        ("rho0", RHO0),
+        ("dx", dx),
+        ("tank_width", width),
+        ("tank_height", height),
+        ("u_ref", u_ref),
+    ]);
+    let observer = RestObserver {
+        depth,
+        dx,
+        height,
+        centre: 0.5 * nominal_width,
+        rows: Vec::new(),
+    };
+    Ok(Setup {
+        scene,
+        derived,
+        observer: Box::new(observer),
+    })
+}
+
+/// Records `max_velocity.csv`; at the end probes the pressure profile and the surface on the
+/// vertical line through `centre`.
+pub struct RestObserver {
     depth: f64,
     dx: f64,
     height: f64,
+    centre: f64,
     rows: Vec<Vec<f64>>,
 }
 
-impl Observer<2> for RestObserver {
+impl<const D: usize> Observer<D> for RestObserver {
     super::table_state!(rows);
 
-    fn record(&mut self, solver: &dyn Solver<2>) {
+    fn record(&mut self, solver: &dyn Solver<D>) {
         let t = solver.time();
         let i = integrals(solver.fields().fluid, t, RHO0, None);
         self.rows.push(vec![t, i.max_speed]);
     }
 
-    fn finish(&mut self, solver: Option<&dyn Solver<2>>) -> Outcome {
+    fn finish(&mut self, solver: Option<&dyn Solver<D>>) -> Outcome {
         let mut curves = vec![Curve {
             file: "max_velocity.csv",
             header: &["t", "v"],
@@ -191,15 +219,11 @@ impl Observer<2> for RestObserver {
                 curves,
             };
         };
-        let probe = |x: &Vector<2>| s.probe(x);
-        let profile = pressure_profile(probe, self.depth, self.dx);
-        let level = surface_level(
-            probe,
-            Vector::<2>::new(PROBE_X, 0.0),
-            1,
-            self.height,
-            self.dx / 4.0,
-        );
+        let probe = |x: &Vector<D>| s.probe(x);
+        let profile = pressure_profile(probe, self.centre, self.depth, self.dx);
+        let mut base = Vector::<D>::from_element(self.centre);
+        base[D - 1] = 0.0;
+        let level = surface_level(probe, base, D - 1, self.height, self.dx / 4.0);
         let speed = integrals(s.fields().fluid, s.time(), RHO0, None).max_speed;
         let metrics = metric_map([
             ("pressure_linf", pressure_linf(&profile, self.depth)),
@@ -208,7 +232,11 @@ impl Observer<2> for RestObserver {
         ]);
         curves.push(Curve {
             file: "pressure_profile.csv",
-            header: &["y", "p", "exact"],
+            header: if D == 3 {
+                &["z", "p", "exact"]
+            } else {
+                &["y", "p", "exact"]
+            },
             rows: profile.iter().map(|r| r.to_vec()).collect(),
         });
         Outcome { metrics, curves }
@@ -255,7 +283,7 @@ mod tests {
                 shepard: 1.0,
             })
         };
-        let prof = pressure_profile(exact, depth, dx);
+        let prof = pressure_profile(exact, PROBE_X, depth, dx);
         assert_eq!(prof.len(), 30);
         assert_eq!(pressure_linf(&prof, depth), 0.0);
         // A uniform offset of 1 % of rho0 g H.
@@ -265,8 +293,10 @@ mod tests {
                 p
             })
         };
-        let e = pressure_linf(&pressure_profile(off, depth, dx), depth);
+        let e = pressure_linf(&pressure_profile(off, PROBE_X, depth, dx), depth);
         assert!((e - 0.01).abs() < 1e-12, "{e}");
-        assert!(pressure_linf(&pressure_profile(|_| None, depth, dx), depth).is_nan());
+        assert!(
+            pressure_linf(&pressure_profile::<2>(|_| None, PROBE_X, depth, dx), depth).is_nan()
+        );
     }
 }

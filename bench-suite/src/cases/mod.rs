@@ -15,6 +15,7 @@ pub mod dam_break;
 pub mod dam_break_impact;
 pub mod elliptic_drop;
 pub mod hydrostatic;
+pub mod hydrostatic_3d;
 pub mod lid_cavity;
 pub mod poiseuille;
 pub mod rotating_square;
@@ -202,6 +203,8 @@ pub enum AnyCase {
     One(&'static dyn Case<1>),
     /// A 2D case.
     Two(&'static dyn Case<2>),
+    /// A 3D case.
+    Three(&'static dyn Case<3>),
 }
 
 impl std::fmt::Debug for AnyCase {
@@ -216,6 +219,7 @@ impl AnyCase {
         match self {
             AnyCase::One(c) => c.info(),
             AnyCase::Two(c) => c.info(),
+            AnyCase::Three(c) => c.info(),
         }
     }
     /// Its dimension.
@@ -223,6 +227,7 @@ impl AnyCase {
         match self {
             AnyCase::One(_) => 1,
             AnyCase::Two(_) => 2,
+            AnyCase::Three(_) => 3,
         }
     }
     /// Options it sets by default for `variant`.
@@ -230,6 +235,7 @@ impl AnyCase {
         match self {
             AnyCase::One(c) => c.default_options(variant),
             AnyCase::Two(c) => c.default_options(variant),
+            AnyCase::Three(c) => c.default_options(variant),
         }
     }
     /// Why `variant` cannot run this case, if it cannot (shown by `list` and the report).
@@ -237,6 +243,7 @@ impl AnyCase {
         match self {
             AnyCase::One(c) => c.unsupported(variant),
             AnyCase::Two(c) => c.unsupported(variant),
+            AnyCase::Three(c) => c.unsupported(variant),
         }
     }
 }
@@ -254,6 +261,7 @@ pub static CASES: &[AnyCase] = &[
     AnyCase::Two(&couette::Couette),
     AnyCase::Two(&rotating_square::RotatingSquare),
     AnyCase::One(&shock_tube::ShockTube),
+    AnyCase::Three(&hydrostatic_3d::Hydrostatic3d),
 ];
 
 /// The core cases of CASES.md (the default study runs these).
@@ -327,8 +335,9 @@ pub fn wall_layers(dx: f64) -> usize {
 
 pub use sph_core::geometry::OpenTank;
 
-/// An open-top tank `width x height` with walls of [`wall_layers`] layers.
-pub fn open_tank(width: f64, height: f64, dx: f64, rho0: f64) -> OpenTank {
+/// An open-top tank `width` wide on each horizontal axis and `height` high with walls of
+/// [`wall_layers`] layers.
+pub fn open_tank<const D: usize>(width: f64, height: f64, dx: f64, rho0: f64) -> OpenTank<D> {
     OpenTank::new(width, height, dx, rho0, wall_layers(dx))
 }
 
@@ -455,7 +464,8 @@ mod tests {
             e.contains("known: taylor-green, lid-cavity, hydrostatic, dam-break, dam-break-impact"),
             "{e}"
         );
-        assert_eq!(CASES.len(), 11);
+        assert_eq!(CASES.len(), 12);
+        assert_eq!(find("hydrostatic-3d").unwrap().dim(), 3);
         assert_eq!(find("shock-tube").unwrap().dim(), 1);
         for c in CORE {
             assert!(find(c).is_ok(), "{c}");
@@ -466,7 +476,7 @@ mod tests {
     fn tank_walls_fill_the_support() {
         let dx = 0.1;
         assert_eq!(wall_layers(dx), 5);
-        let t = open_tank(2.0, 1.0, dx, 1000.0);
+        let t = open_tank::<2>(2.0, 1.0, dx, 1000.0);
         let layers = 5.0;
         // Bottom: 5 x (20 + 10); sides: 2 x 5 x 10.
         assert_eq!(t.walls.len(), 5 * 30 + 2 * 5 * 10);
