@@ -21,6 +21,9 @@ pub const GHIA_RE1000_V: &str = include_str!("../data/ghia_re1000_v.csv");
 /// Buchner (2002) wall pressure of the Colagrossi & Landrini dam break, (t sqrt(g/H), p/(rho g H)).
 pub const BUCHNER: &str = include_str!("../data/buchner2002_pressure_colagrossi_db_pysph.csv");
 
+/// The 3D Taylor-Green vortex at Re = 1600, spectral DNS on 512^3 (t, K, eps, enstrophy).
+pub const TGV3D_SPECTRAL: &str = include_str!("../data/tgv3d_re1600_spectral_512.csv");
+
 /// A numeric table: its column headers and its rows.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table {

@@ -35,8 +35,8 @@ struct CurveSpec {
     title: &'static str,
     /// Log y axis.
     log_y: bool,
-    /// Only the rows whose first column equals its largest value (the last profile time).
-    last_time_only: bool,
+    /// Which rows of the file are drawn.
+    rows: Rows,
     /// Moving-average width in x applied to the runs' curves (as the metric does), if any.
     smooth: Option<f64>,
 }
@@ -59,7 +59,7 @@ const fn spec(
         y_label,
         title,
         log_y: false,
-        last_time_only: false,
+        rows: Rows::All,
         smooth: None,
     }
 }
@@ -230,12 +230,48 @@ fn curve_specs(case: &str) -> Vec<CurveSpec> {
         ],
         "poiseuille" | "couette" => vec![CurveSpec {
             exact: Some("exact"),
-            last_time_only: true,
+            rows: Rows::LastTime,
             ..spec(
                 "profiles.csv",
                 "y",
                 "u",
                 "velocity profile at t_end",
+                "y (m)",
+                "u (m/s)",
+            )
+        }],
+        "taylor-green-3d" => vec![
+            CurveSpec {
+                exact: Some("K_ref"),
+                ..spec(
+                    "energy.csv",
+                    "t",
+                    "K",
+                    "kinetic energy against the spectral DNS (512^3)",
+                    "t (-)",
+                    "K (-)",
+                )
+            },
+            CurveSpec {
+                exact: Some("eps_ref"),
+                ..spec(
+                    "energy.csv",
+                    "t",
+                    "eps",
+                    "dissipation rate -dK/dt against the spectral DNS",
+                    "t (-)",
+                    "eps (-)",
+                )
+            },
+        ],
+        "duct" => vec![CurveSpec {
+            exact: Some("exact"),
+            rows: Rows::LastTimeWhereZero("z"),
+            ..spec(
+                "profiles.csv",
+                "y",
+                "u",
+                "velocity profile on the centre line z = 0 at t_end",
                 "y (m)",
                 "u (m/s)",
             )
@@ -276,13 +312,20 @@ pub fn slug(s: &str) -> String {
         .collect()
 }
 
-/// Columns `x` and `y` of a curve file.
-pub(crate) fn read_curve(
-    path: &Path,
-    x: &str,
-    y: &str,
-    last_time_only: bool,
-) -> Option<Vec<(f64, f64)>> {
+/// Which rows of a curve file a plot draws.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Rows {
+    /// Every row.
+    All,
+    /// The rows whose first column equals its largest value (the last profile time).
+    LastTime,
+    /// The rows of the last time on which the named column is 0 (one line of profiles
+    /// taken on several lines).
+    LastTimeWhereZero(&'static str),
+}
+
+/// Columns `x` and `y` of a curve file, of the `rows` chosen.
+pub(crate) fn read_curve(path: &Path, x: &str, y: &str, rows: Rows) -> Option<Vec<(f64, f64)>> {
     let t = Table::parse(&std::fs::read_to_string(path).ok()?).ok()?;
     let col = |n: &str| t.headers.iter().position(|h| h == n);
     let (ix, iy) = (col(x)?, col(y)?);
@@ -291,10 +334,15 @@ pub(crate) fn read_curve(
         .iter()
         .map(|r| r[0])
         .fold(f64::NEG_INFINITY, f64::max);
+    let zero = match rows {
+        Rows::LastTimeWhereZero(c) => Some(col(c)?),
+        _ => None,
+    };
     Some(
         t.rows
             .iter()
-            .filter(|r| !last_time_only || r[0] == last)
+            .filter(|r| rows == Rows::All || r[0] == last)
+            .filter(|r| zero.is_none_or(|k| r[k] == 0.0))
             .map(|r| (r[ix], r[iy]))
             .collect(),
     )
@@ -431,12 +479,12 @@ fn case_charts(g: &CaseGroup, dir: &Path) -> Result<Vec<(String, String)>> {
         let mut series = Vec::new();
         let mut finest: Option<(usize, &RunRecord)> = None;
         for r in g.runs.iter().filter(|r| r.summary.failure.is_none()) {
-            if let Some(mut pts) = read_curve(&r.dir.join(c.file), c.x, c.y, c.last_time_only) {
+            if let Some(mut pts) = read_curve(&r.dir.join(c.file), c.x, c.y, c.rows) {
                 if let Some(w) = c.smooth {
                     let (x, y): (Vec<f64>, Vec<f64>) = pts.iter().copied().unzip();
                     pts = x.iter().copied().zip(moving_average(&x, &y, w)).collect();
                 }
-                let style = if c.last_time_only || name == "shock-tube" {
+                let style = if c.rows != Rows::All || name == "shock-tube" {
                     Style::LinePoints
                 } else {
                     Style::Line
@@ -453,7 +501,7 @@ fn case_charts(g: &CaseGroup, dir: &Path) -> Result<Vec<(String, String)>> {
         }
         if let Some((_, r)) = finest {
             if let Some(col) = c.exact {
-                if let Some(pts) = read_curve(&r.dir.join(c.file), c.x, col, c.last_time_only) {
+                if let Some(pts) = read_curve(&r.dir.join(c.file), c.x, col, c.rows) {
                     series.push(Series::new("exact", pts, Style::Exact));
                 }
             }

@@ -489,8 +489,12 @@ fn single_row(test: Test, parameter: &str, run: &PlannedRun) -> StressRow {
         // without the start-up transient.
         let u_ref = s.params.get("u_ref").and_then(|v| v.as_f64());
         let t_case = s.t_end / LONG_RUN_FACTOR;
-        let curve =
-            crate::report::read_curve(&r.dir.join(crate::history::FILE), "t", "max_speed", false);
+        let curve = crate::report::read_curve(
+            &r.dir.join(crate::history::FILE),
+            "t",
+            "max_speed",
+            crate::report::Rows::All,
+        );
         if let (Some(u), Some(curve)) = (u_ref.filter(|u| *u > 0.0), curve) {
             let late = curve
                 .iter()

@@ -7,7 +7,7 @@ use crate::cases;
 use crate::history;
 use crate::plot::{Chart, Series, Style};
 use crate::records::read_summary;
-use crate::report::{html_escape, read_curve, write_pages};
+use crate::report::{html_escape, read_curve, write_pages, Rows};
 use crate::stress::{StressRow, Test, HYDROSTATIC_VELOCITY_BOUND};
 use crate::variants;
 use anyhow::{Context, Result};
@@ -368,7 +368,8 @@ fn plots(rows: &[StressRow], dir: &Path) -> Result<Vec<(String, String)>> {
                 let mut series: Vec<Series> = long
                     .iter()
                     .filter_map(|r| {
-                        let pts = read_curve(&r.runs[0].join(history::FILE), "t", column, false)?;
+                        let pts =
+                            read_curve(&r.runs[0].join(history::FILE), "t", column, Rows::All)?;
                         Some(Series::new(r.variant.clone(), pts, Style::Line))
                     })
                     .collect();

@@ -24,7 +24,13 @@ const RESOLUTIONS: &[(&str, usize)] = &[
     ("couette", 6),
     ("rotating-square", 10),
     ("hydrostatic-3d", 6),
+    ("duct", 8),
+    ("taylor-green-3d", 10),
 ];
+
+/// Cases whose declared metrics need a longer run than their default end: taylor-green-3d
+/// measures its dissipation peak only from t = 12 on (CASES.md).
+const LONGER_RUNS: &[(&str, f64)] = &[("taylor-green-3d", 12.5)];
 
 /// A known isph blow-up at the resolution of [`RESOLUTIONS`]: the case, and the time (s)
 /// before which the run must not blow up.
@@ -106,7 +112,8 @@ fn isph_runs_every_case_it_supports() {
             .iter()
             .find(|(c, _)| *c == name)
             .unwrap_or_else(|| panic!("no test resolution for {name}: add it to RESOLUTIONS"));
-        let s = run_isph(name, n, None);
+        let t_end = LONGER_RUNS.iter().find(|(c, _)| *c == name).map(|r| r.1);
+        let s = run_isph(name, n, t_end);
         println!(
             "{name} N={n}: {} steps, stable {}, {:?}, {:?}",
             s.steps, s.stable, s.failure, s.errors

@@ -53,13 +53,7 @@ impl Case<2> for Couette {
     }
 
     fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<2>> {
-        let spec = channel::ChannelSpec {
-            name: INFO.name,
-            body_force: 0.0,
-            plate_speed: V0,
-            u_max: V0,
-            exact,
-        };
+        let spec = channel::ChannelSpec::plates(INFO.name, 0.0, V0, V0, |x, t| exact(x[1], t));
         channel::setup(&spec, resolution)
     }
 }

@@ -13,6 +13,7 @@ pub mod channel;
 pub mod couette;
 pub mod dam_break;
 pub mod dam_break_impact;
+pub mod duct;
 pub mod elliptic_drop;
 pub mod hydrostatic;
 pub mod hydrostatic_3d;
@@ -22,6 +23,7 @@ pub mod rotating_square;
 pub mod shock_tube;
 pub mod standing_wave;
 pub mod taylor_green;
+pub mod taylor_green_3d;
 pub mod user_scene;
 
 use crate::params::{ParamSpec, Params};
@@ -262,6 +264,8 @@ pub static CASES: &[AnyCase] = &[
     AnyCase::Two(&rotating_square::RotatingSquare),
     AnyCase::One(&shock_tube::ShockTube),
     AnyCase::Three(&hydrostatic_3d::Hydrostatic3d),
+    AnyCase::Three(&taylor_green_3d::TaylorGreen3d),
+    AnyCase::Three(&duct::Duct),
 ];
 
 /// The core cases of CASES.md (the default study runs these).
@@ -464,7 +468,7 @@ mod tests {
             e.contains("known: taylor-green, lid-cavity, hydrostatic, dam-break, dam-break-impact"),
             "{e}"
         );
-        assert_eq!(CASES.len(), 12);
+        assert_eq!(CASES.len(), 14);
         assert_eq!(find("hydrostatic-3d").unwrap().dim(), 3);
         assert_eq!(find("shock-tube").unwrap().dim(), 1);
         for c in CORE {

@@ -57,13 +57,7 @@ impl Case<2> for Poiseuille {
     }
 
     fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<2>> {
-        let spec = channel::ChannelSpec {
-            name: INFO.name,
-            body_force: F,
-            plate_speed: 0.0,
-            u_max: U_MAX,
-            exact,
-        };
+        let spec = channel::ChannelSpec::plates(INFO.name, F, 0.0, U_MAX, |x, t| exact(x[1], t));
         channel::setup(&spec, resolution)
     }
 }
