@@ -128,7 +128,7 @@ fn the_3d_vortex_comes_nearer_the_dns_as_the_resolution_grows() {
             assert!(s.stable, "{variant} N = {n}: {:?}", s.failure);
             // The kinetic energy decays from K(0) = 1/8 and is sampled to the end.
             let k = energy.column(1);
-            assert!((k[0] - 0.125).abs() < 1e-9, "{variant}: K(0) = {}", k[0]);
+            assert!((k[0] - 0.125).abs() < 1e-12, "{variant}: K(0) = {}", k[0]);
             assert!(k.last().unwrap() < &0.125);
             assert!((energy.rows.last().unwrap()[0] - 2.0).abs() < 1e-9);
             s.errors["energy_rms"]

@@ -6,7 +6,7 @@
 
 use super::user_scene::{derived, export_case, BoxLayout};
 use super::{json_values, metric_map, open_tank, Case, CaseInfo, Curve, Observer, Outcome, Setup};
-use crate::metrics::{first_rise, moving_average, rms_against};
+use crate::metrics::{first_rise, moving_average, rms_against, weighted_mean};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, BUCHNER};
 use anyhow::Result;
@@ -80,11 +80,13 @@ pub struct ProbeMetrics {
 
 /// Plain mean of the values whose time lies in `[lo, hi]`; `None` if there is none.
 fn mean_over(points: impl IntoIterator<Item = (f64, f64)>, (lo, hi): (f64, f64)) -> Option<f64> {
-    let (sum, n) = points
-        .into_iter()
-        .filter(|(t, _)| (lo..=hi).contains(t))
-        .fold((0.0, 0usize), |(s, n), (_, p)| (s + p, n + 1));
-    (n > 0).then(|| sum / n as f64)
+    let mean = weighted_mean(
+        points
+            .into_iter()
+            .filter(|(t, _)| (lo..=hi).contains(t))
+            .map(|(_, p)| (1.0, p)),
+    );
+    (!mean.is_nan()).then_some(mean)
 }
 
 /// The metrics of a sensor series `(t_star, p_star)` sampled at equal intervals.
