@@ -21,6 +21,11 @@ pub const GHIA_RE1000_V: &str = include_str!("../data/ghia_re1000_v.csv");
 /// Buchner (2002) wall pressure of the Colagrossi & Landrini dam break, (t sqrt(g/H), p/(rho g H)).
 pub const BUCHNER: &str = include_str!("../data/buchner2002_pressure_colagrossi_db_pysph.csv");
 
+/// Kleefsman et al. (2005), SPHERIC benchmark test 2 (MARIN): pressures P1, P3 on the
+/// obstacle's front face and water heights at x = 0.992 and 2.638 m (t, p_P1, p_P3, h_x0992,
+/// h_x2638), about 1 kHz.
+pub const KLEEFSMAN: &str = include_str!("../data/kleefsman2005_spheric2.csv");
+
 /// The 3D Taylor-Green vortex at Re = 1600, spectral DNS on 512^3 (t, K, eps, enstrophy).
 pub const TGV3D_SPECTRAL: &str = include_str!("../data/tgv3d_re1600_spectral_512.csv");
 

@@ -2,7 +2,7 @@
 //! fitted orders, the case's curves against their references, particle snapshots at `t_end`,
 //! and `REPORT.md` and a self-contained `index.html` that show them with a table per case.
 
-use crate::cases::{self, dam_break, dam_break_impact, lid_cavity, AnyCase};
+use crate::cases::{self, dam_break, dam_break_3d, dam_break_impact, lid_cavity, AnyCase};
 use crate::metrics::{linear_fit, moving_average};
 use crate::plot::{scatter, Chart, Series, Style};
 use crate::recommend::{self, Candidate};
@@ -72,6 +72,23 @@ fn ghia_v(s: &RunSummary) -> Option<Vec<(f64, f64)>> {
 }
 fn martin_moyce(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
     Some(dam_break::martin_moyce())
+}
+/// A MARIN measurement of SPHERIC test 2 as `(t, value)` points.
+fn kleefsman(pick: fn(&dam_break_3d::Measured) -> &Vec<f64>) -> Option<Vec<(f64, f64)>> {
+    let m = dam_break_3d::measured();
+    Some(m.t.iter().copied().zip(pick(&m).iter().copied()).collect())
+}
+fn kleefsman_p1(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
+    kleefsman(|m| &m.p1)
+}
+fn kleefsman_p3(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
+    kleefsman(|m| &m.p3)
+}
+fn kleefsman_h0992(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
+    kleefsman(|m| &m.h_x0992)
+}
+fn kleefsman_h2638(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
+    kleefsman(|m| &m.h_x2638)
 }
 fn buchner(_: &RunSummary) -> Option<Vec<(f64, f64)>> {
     let mut b = dam_break_impact::buchner();
@@ -199,6 +216,35 @@ fn curve_specs(case: &str) -> Vec<CurveSpec> {
                 "p / (rho0 g H) (-)",
             )
         }],
+        "dam-break-3d" => {
+            let pressure = |y, title, reference| CurveSpec {
+                reference: Some(("Kleefsman et al. 2005 (MARIN)", reference)),
+                smooth: Some(dam_break_3d::AVERAGE_WIDTH),
+                ..spec("pressure.csv", "t", y, title, "t (s)", "p (Pa)")
+            };
+            let height = |y, title, reference| CurveSpec {
+                reference: Some(("Kleefsman et al. 2005 (MARIN)", reference)),
+                ..spec("heights.csv", "t", y, title, "t (s)", "h (m)")
+            };
+            vec![
+                pressure(
+                    "P1",
+                    "P1, box front face z = 0.021 m (moving average 5 ms)",
+                    kleefsman_p1 as ReferenceFn,
+                ),
+                pressure(
+                    "P3",
+                    "P3, box front face z = 0.101 m (moving average 5 ms)",
+                    kleefsman_p3,
+                ),
+                height(
+                    "h_x0992",
+                    "water height at x = 0.992 m",
+                    kleefsman_h0992 as ReferenceFn,
+                ),
+                height("h_x2638", "water height at x = 2.638 m", kleefsman_h2638),
+            ]
+        }
         "elliptic-drop" => vec![CurveSpec {
             exact: Some("exact"),
             ..spec(

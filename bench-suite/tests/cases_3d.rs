@@ -21,6 +21,19 @@ fn run_3d_with(
     options: &[(&str, &str)],
     file: &str,
 ) -> (RunSummary, Table) {
+    let (s, mut tables) = run_3d_curves(case, variant, resolution, t_end, options, &[file]);
+    (s, tables.remove(0))
+}
+
+/// [`run_3d_with`], reading the curves `files`.
+fn run_3d_curves(
+    case: &str,
+    variant: &str,
+    resolution: usize,
+    t_end: Option<f64>,
+    options: &[(&str, &str)],
+    files: &[&str],
+) -> (RunSummary, Vec<Table>) {
     let out = std::env::temp_dir().join(format!(
         "bench-suite-3d-{}-{case}-{variant}-{resolution}-{}",
         std::process::id(),
@@ -39,9 +52,15 @@ fn run_3d_with(
         ..Default::default()
     };
     let s = run(&req).expect("run starts").summary;
-    let text = std::fs::read_to_string(out.join(file)).expect("the run wrote its curve");
+    let tables = files
+        .iter()
+        .map(|file| {
+            let text = std::fs::read_to_string(out.join(file)).expect("the run wrote its curve");
+            Table::parse(&text).expect("the curve parses")
+        })
+        .collect();
     let _ = std::fs::remove_dir_all(&out);
-    (s, Table::parse(&text).expect("the curve parses"))
+    (s, tables)
 }
 
 /// Water at rest in the 3D tank stays at rest and keeps its hydrostatic pressure, for every
@@ -137,6 +156,63 @@ fn the_3d_vortex_comes_nearer_the_dns_as_the_resolution_grows() {
         assert!(
             fine < coarse,
             "{variant}: energy_rms {coarse} at N = 10, {fine} at 14"
+        );
+    }
+}
+
+/// SPHERIC test 2 at N = 10 (3,960 fluid particles; the box 3 x 8 x 3 cells, the fewest that
+/// hold the support of the default kernels: at N = 6 to 9 it is two cells thick and the
+/// solvers refuse the scene) to t = 0.6 s, for every method that runs it (fvpm says why it
+/// cannot): the front reaches the box's front face within 0.1 s of the measured 0.393 s, the
+/// pressure on it after the impact (P1, the mean over t in [0.45, 0.6] s) is within a factor
+/// of two of the measured mean, and the column's height at x = 2.638 m at 0.6 s is within
+/// 0.03 m of the measured 0.39 m.
+#[test]
+fn the_3d_dam_break_reaches_the_box_and_drains_the_column_as_measured() {
+    use bench_suite::cases::dam_break_3d::{measured, DEPTH, G};
+    let case = find("dam-break-3d").unwrap();
+    assert_eq!(case.dim(), 3);
+    let m = measured();
+    let mean = |t: &[f64], y: &[f64], lo: f64, hi: f64| {
+        let v: Vec<f64> = t
+            .iter()
+            .zip(y)
+            .filter(|(t, _)| (lo..=hi).contains(*t))
+            .map(|(_, y)| *y)
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (t_end, resolution) = (0.6, 10);
+    let measured_p1 = mean(&m.t, &m.p1, 0.45, t_end);
+    let k = m.t.partition_point(|&t| t < t_end);
+    let measured_h = m.h_x2638[k];
+    for variant in ["wcsph", "isph", "sph-ale", "fvpm"] {
+        if let Some(why) = cannot_run(&case, variant) {
+            assert_eq!(variant, "fvpm", "{why}");
+            assert!(why.contains("box"), "{why}");
+            continue;
+        }
+        let (s, curves) = run_3d_curves(
+            "dam-break-3d",
+            variant,
+            resolution,
+            Some(t_end),
+            &[],
+            &["pressure.csv", "heights.csv"],
+        );
+        assert!(s.stable, "{variant}: {:?}", s.failure);
+        let late = s.errors["p1_impact_time_error"] * (DEPTH / G).sqrt();
+        assert!(late < 0.1, "{variant}: the front reaches P1 {late} s off");
+        let (t, p1) = (curves[0].column(0), curves[0].column(1));
+        let p1_mean = mean(&t, &p1, 0.45, t_end);
+        assert!(
+            p1_mean > 0.5 * measured_p1 && p1_mean < 2.0 * measured_p1,
+            "{variant}: P1 {p1_mean} Pa against {measured_p1} Pa"
+        );
+        let h = curves[1].rows.last().unwrap()[4];
+        assert!(
+            (h - measured_h).abs() < 0.03,
+            "{variant}: h(x = 2.638 m, t = {t_end} s) {h} m against {measured_h} m"
         );
     }
 }

@@ -68,8 +68,8 @@ fn smoke_study_writes_results_report_and_plots_and_resumes() {
         }
     }
     // shock-tube x isph, rotating-square x fvpm and hydrostatic-3d x fvpm, two resolutions
-    // each.
-    assert_eq!(cannot, 6, "runs that the variant cannot run");
+    // each; dam-break-3d x fvpm at one.
+    assert_eq!(cannot, 7, "runs that the variant cannot run");
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
     let mut pngs = 0;

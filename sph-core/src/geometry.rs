@@ -182,21 +182,82 @@ pub struct OpenTank<const D: usize> {
 impl<const D: usize> OpenTank<D> {
     /// Wall particles on the fluid's cell-centred lattice of spacing `dx`, in `layers` layers.
     pub fn new(width: f64, height: f64, dx: f64, rho0: f64, layers: usize) -> Self {
-        let mut hi = Vector::<D>::from_element(width);
-        hi[D - 1] = height;
+        let mut size = Vector::<D>::from_element(width);
+        size[D - 1] = height;
+        Self::with_size(size, dx, rho0, layers)
+    }
+
+    /// The tank `[0, size]` (the last axis vertical, `size[D - 1]` the height of its walls).
+    pub fn with_size(size: Vector<D>, dx: f64, rho0: f64, layers: usize) -> Self {
         let lo = Vector::<D>::zeros();
         let mut sides = [[true, true]; D];
         sides[D - 1][1] = false;
-        let walls = box_walls(lo, hi, dx, rho0, layers, sides, |_| Vector::zeros());
+        let walls = box_walls(lo, size, dx, rho0, layers, sides, |_| Vector::zeros());
         let ext = layers as f64 * dx;
-        let mut domain_max = hi.add_scalar(ext);
-        domain_max[D - 1] = height;
+        let mut domain_max = size.add_scalar(ext);
+        domain_max[D - 1] = size[D - 1];
         Self {
             walls,
             domain_min: Vector::<D>::from_element(-ext),
             domain_max,
         }
     }
+}
+
+/// Adds to `walls` the wall particles of a solid box `[lo, hi]` standing in the fluid (an
+/// obstacle): the points of the cell-centred lattice of spacing `dx` inside the box that lie
+/// within `layers` spacings of a face the fluid can touch (`exposed[a][0]`: the lower face on
+/// axis a, `[a][1]` the upper; a face on the floor is not exposed), at rest, density `rho0`,
+/// mass `rho0 dx^D`, with the [`WALL_NORMAL`] of the nearest exposed face (out of the box;
+/// the mean of the faces at equal distance, on an edge or a corner; midway between two
+/// opposite faces, the upper one). `lo` and `hi` should lie
+/// on the lattice's cell faces (multiples of `dx` from its origin) for the obstacle to
+/// displace whole fluid cells. Returns how many particles it added.
+pub fn add_box_obstacle<const D: usize>(
+    walls: &mut ParticleSet<D>,
+    lo: &Vector<D>,
+    hi: &Vector<D>,
+    dx: f64,
+    rho0: f64,
+    layers: usize,
+    exposed: WallSides<D>,
+) -> usize {
+    let k = walls.add_vector(WALL_NORMAL);
+    let thickness = layers as f64 * dx;
+    let tie = 1e-9 * dx;
+    let mut added = 0;
+    for x in lattice_box(*lo, *hi, dx) {
+        // The distance to each face, infinite where it is not exposed.
+        let gap = |a: usize, s: usize| match (exposed[a][s], s) {
+            (false, _) => f64::INFINITY,
+            (true, 0) => x[a] - lo[a],
+            (true, _) => hi[a] - x[a],
+        };
+        let nearest = (0..D)
+            .flat_map(|a| [gap(a, 0), gap(a, 1)])
+            .fold(f64::INFINITY, f64::min);
+        if nearest > thickness {
+            continue;
+        }
+        // Per axis the nearer face (the upper one where a box an odd number of cells
+        // thick puts a point midway), then every axis whose face is the nearest.
+        let mut n = Vector::<D>::zeros();
+        for a in 0..D {
+            let (d, sign) = if gap(a, 0) < gap(a, 1) {
+                (gap(a, 0), -1.0)
+            } else {
+                (gap(a, 1), 1.0)
+            };
+            if d <= nearest + tie {
+                n[a] = sign;
+            }
+        }
+        walls.push(x, Vector::zeros(), rho0, 0.0, rho0 * dx.powi(D as i32));
+        let last = walls.len() - 1;
+        walls.vectors[k].1[last] = n / n.norm();
+        added += 1;
+    }
+    added
 }
 
 /// Number of wall layers that fill a kernel support of `support` (absolute length) at spacing `dx`.
@@ -277,6 +338,63 @@ mod tests {
             .position(|p| (p - Vector::<3>::new(-0.05, -0.05, -0.05)).norm() < 1e-9)
             .unwrap();
         assert!((normals[c] - Vector::<3>::from_element(1.0 / 3f64.sqrt())).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_box_obstacle_on_the_floor_is_walls_near_its_exposed_faces_with_outward_normals() {
+        // A 1 x 0.6 x 0.4 block standing on the floor, dx = 0.1, 2 layers: its bottom face is
+        // not exposed, so the points 2 spacings or less from a side or the top are walls.
+        let (lo, hi, dx) = (
+            Vector::<3>::new(1.0, 0.2, 0.0),
+            Vector::<3>::new(2.0, 0.8, 0.4),
+            0.1,
+        );
+        let mut exposed = [[true, true]; 3];
+        exposed[2][0] = false;
+        let mut walls = ParticleSet::<3>::new();
+        let n = add_box_obstacle(&mut walls, &lo, &hi, dx, 1000.0, 2, exposed);
+        // 10 x 6 x 4 cells; the interior core more than 2 spacings from the sides and the
+        // top is 6 x 2 x 2 (its z runs from the floor to 0.2).
+        assert_eq!(n, 10 * 6 * 4 - 6 * 2 * 2);
+        assert_eq!(walls.len(), n);
+        assert!((walls.m[0] - 1000.0 * 1e-3).abs() < 1e-12);
+        let normals = walls.vector(WALL_NORMAL).unwrap();
+        let at = |p: Vector<3>| {
+            walls
+                .x
+                .iter()
+                .position(|x| (x - p).norm() < 1e-9)
+                .unwrap_or_else(|| panic!("no wall particle at {p:?}"))
+        };
+        // The middle of the front face (x = 2) points along +x; of the top, +z; the top
+        // front edge diagonally; a point near the floor by a side points out of that side,
+        // never down.
+        assert!(
+            (normals[at(Vector::<3>::new(1.95, 0.45, 0.15))] - Vector::<3>::x()).norm() < 1e-12
+        );
+        assert!(
+            (normals[at(Vector::<3>::new(1.45, 0.45, 0.35))] - Vector::<3>::z()).norm() < 1e-12
+        );
+        let edge = Vector::<3>::new(1.0, 0.0, 1.0) / 2f64.sqrt();
+        assert!((normals[at(Vector::<3>::new(1.95, 0.45, 0.35))] - edge).norm() < 1e-12);
+        assert!(
+            (normals[at(Vector::<3>::new(1.05, 0.45, 0.05))] + Vector::<3>::x()).norm() < 1e-12
+        );
+        for (x, n) in walls.x.iter().zip(normals) {
+            assert!((n.norm() - 1.0).abs() < 1e-12);
+            assert!(n[2] >= 0.0, "{x:?} points into the floor");
+            // Stepping out along the normal leaves the box within the wall thickness.
+            let out = x + n * (2.0 * dx * 3f64.sqrt());
+            assert!(
+                (0..3).any(|a| out[a] < lo[a] || out[a] > hi[a]),
+                "{x:?} {n:?}"
+            );
+        }
+        // Adding to a set that has normals keeps them.
+        let before = walls.len();
+        add_box_obstacle(&mut walls, &lo, &hi, dx, 1000.0, 1, exposed);
+        assert_eq!(walls.vector(WALL_NORMAL).unwrap().len(), walls.len());
+        assert!(walls.len() > before);
     }
 
     #[test]

@@ -12,6 +12,7 @@
 pub mod channel;
 pub mod couette;
 pub mod dam_break;
+pub mod dam_break_3d;
 pub mod dam_break_impact;
 pub mod duct;
 pub mod elliptic_drop;
@@ -266,6 +267,7 @@ pub static CASES: &[AnyCase] = &[
     AnyCase::Three(&hydrostatic_3d::Hydrostatic3d),
     AnyCase::Three(&taylor_green_3d::TaylorGreen3d),
     AnyCase::Three(&duct::Duct),
+    AnyCase::Three(&dam_break_3d::DamBreak3d),
 ];
 
 /// The core cases of CASES.md (the default study runs these).
@@ -468,7 +470,7 @@ mod tests {
             e.contains("known: taylor-green, lid-cavity, hydrostatic, dam-break, dam-break-impact"),
             "{e}"
         );
-        assert_eq!(CASES.len(), 14);
+        assert_eq!(CASES.len(), 15);
         assert_eq!(find("hydrostatic-3d").unwrap().dim(), 3);
         assert_eq!(find("shock-tube").unwrap().dim(), 1);
         for c in CORE {
