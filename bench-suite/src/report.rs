@@ -593,56 +593,80 @@ fn case_charts(g: &CaseGroup, dir: &Path) -> Result<Vec<(String, String)>> {
 }
 
 /// Particle snapshot of a run's `final.csv`, coloured by pressure and by speed (1D: pressure
-/// against x, coloured by speed).
+/// against x, coloured by speed; 3D: the vertical x-z slice through the middle of the
+/// particles' y range, one spacing either side of it).
 fn snapshot(r: &RunRecord, path: &Path) -> Result<()> {
     let p = r.dir.join("final.csv");
     let t = Table::parse(
         &std::fs::read_to_string(&p).with_context(|| format!("reading {}", p.display()))?,
     )?;
     let col = |n: &str| t.headers.iter().position(|h| h == n);
-    let (kind, x, y, vx, vy, pr) = (
-        col("kind"),
-        col("x"),
-        col("y"),
-        col("vx"),
-        col("vy"),
-        col("p"),
-    );
-    let (Some(kind), Some(x), Some(vx), Some(pr)) = (kind, x, vx, pr) else {
+    let (Some(kind), Some(x), Some(pr)) = (col("kind"), col("x"), col("p")) else {
         anyhow::bail!("{}: missing columns", p.display());
     };
-    let fluid: Vec<&Vec<f64>> = t.rows.iter().filter(|row| row[kind] == 0.0).collect();
-    let speed: Vec<f64> = fluid
-        .iter()
-        .map(|row| (row[vx].powi(2) + y.zip(vy).map_or(0.0, |(_, vy)| row[vy].powi(2))).sqrt())
-        .collect();
+    let velocity: Vec<usize> = ["vx", "vy", "vz"].iter().filter_map(|n| col(n)).collect();
     let t_shown = r
         .summary
         .params
         .get("t_reached")
         .and_then(|v| v.as_f64())
         .unwrap_or(r.summary.t_end);
-    let title = format!(
+    let mut title = format!(
         "{} / {} N={}, t = {t_shown:.4e} s",
         r.case, r.variant, r.summary.resolution
     );
-    match y {
-        Some(y) => {
-            let xy: Vec<(f64, f64)> = fluid.iter().map(|row| (row[x], row[y])).collect();
-            let walls: Vec<(f64, f64)> = t
+    // The plane shown: (x, y) in 2D, (x, z) on the slice in 3D; every row in 1D.
+    let (up, rows): (Option<usize>, Vec<&Vec<f64>>) = match (col("y"), col("z")) {
+        (Some(y), Some(z)) => {
+            let (lo, hi) = t
                 .rows
                 .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), row| {
+                    (lo.min(row[y]), hi.max(row[y]))
+                });
+            let mid = 0.5 * (lo + hi);
+            let half = r
+                .summary
+                .params
+                .get("dx")
+                .and_then(|v| v.as_f64())
+                .unwrap_or((hi - lo) / 50.0);
+            let _ = write!(title, ", slice y = {mid:.3} +- {half:.2e} m");
+            let slice = t
+                .rows
+                .iter()
+                .filter(|row| (row[y] - mid).abs() <= half)
+                .collect();
+            (Some(z), slice)
+        }
+        (y, _) => (y, t.rows.iter().collect()),
+    };
+    let fluid: Vec<&Vec<f64>> = rows
+        .iter()
+        .copied()
+        .filter(|row| row[kind] == 0.0)
+        .collect();
+    let speed: Vec<f64> = fluid
+        .iter()
+        .map(|row| velocity.iter().map(|&k| row[k].powi(2)).sum::<f64>().sqrt())
+        .collect();
+    match up {
+        Some(up) => {
+            let xy: Vec<(f64, f64)> = fluid.iter().map(|row| (row[x], row[up])).collect();
+            let walls: Vec<(f64, f64)> = rows
+                .iter()
                 .filter(|row| row[kind] != 0.0)
-                .map(|row| (row[x], row[y]))
+                .map(|row| (row[x], row[up]))
                 .collect();
             let pressure: Vec<f64> = fluid.iter().map(|row| row[pr]).collect();
+            let vertical = if col("z").is_some() { "z (m)" } else { "y (m)" };
             scatter(
                 path,
                 &title,
                 &xy,
                 &walls,
                 &[("pressure p (Pa)", pressure), ("speed |u| (m/s)", speed)],
-                ("x (m)", "y (m)"),
+                ("x (m)", vertical),
             )
         }
         None => {
