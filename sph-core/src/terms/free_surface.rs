@@ -311,7 +311,12 @@ mod tests {
     }
 
     /// `lattice_x` jittered uniformly within +-`jitter` dx / 2 a coordinate (a fixed LCG).
-    fn jittered(lattice_x: &[Vector<2>], jitter: f64, dx: f64, seed: &mut u64) -> Vec<Vector<2>> {
+    fn jittered<const D: usize>(
+        lattice_x: &[Vector<D>],
+        jitter: f64,
+        dx: f64,
+        seed: &mut u64,
+    ) -> Vec<Vector<D>> {
         let mut uniform = || {
             *seed = seed
                 .wrapping_mul(6364136223846793005)
@@ -320,33 +325,39 @@ mod tests {
         };
         lattice_x
             .iter()
-            .map(|x| x + Vector::<2>::new(uniform(), uniform()) * (jitter * dx))
+            .map(|x| {
+                let mut d = Vector::<D>::zeros();
+                for a in 0..D {
+                    d[a] = uniform();
+                }
+                x + d * (jitter * dx)
+            })
             .collect()
     }
 
     /// The position divergence and the marked surface (threshold 0.75 D) of fluid `xs` with
     /// walls `walls`, all of volume `vol`.
-    fn detect(
-        k: &Kernel<WendlandC2, 2>,
-        domain: (Vector<2>, Vector<2>),
-        xs: &[Vector<2>],
-        walls: &[Vector<2>],
+    fn detect<const D: usize>(
+        k: &Kernel<WendlandC2, D>,
+        domain: (Vector<D>, Vector<D>),
+        xs: &[Vector<D>],
+        walls: &[Vector<D>],
         vol: f64,
-    ) -> (Vec<SurfaceIndicator<2>>, Vec<bool>) {
+    ) -> (Vec<SurfaceIndicator<D>>, Vec<bool>) {
         detect_with(k, domain, xs, walls, vol, true)
     }
 
     /// [`detect`], the walls left out of the scan when `scan_walls` is false.
-    fn detect_with(
-        k: &Kernel<WendlandC2, 2>,
-        domain: (Vector<2>, Vector<2>),
-        xs: &[Vector<2>],
-        walls: &[Vector<2>],
+    fn detect_with<const D: usize>(
+        k: &Kernel<WendlandC2, D>,
+        domain: (Vector<D>, Vector<D>),
+        xs: &[Vector<D>],
+        walls: &[Vector<D>],
         vol: f64,
         scan_walls: bool,
-    ) -> (Vec<SurfaceIndicator<2>>, Vec<bool>) {
+    ) -> (Vec<SurfaceIndicator<D>>, Vec<bool>) {
         let spec =
-            crate::neighbours::GridSpec::new(domain.0, domain.1, k.support(), [false; 2]).unwrap();
+            crate::neighbours::GridSpec::new(domain.0, domain.1, k.support(), [false; D]).unwrap();
         let mut list = CellList::new(spec.clone());
         list.build(xs);
         let mut wall_list = CellList::new(spec);
@@ -356,10 +367,12 @@ mod tests {
         position_divergence(
             k, xs, &fluid_vol, &list, walls, &wall_vol, &wall_list, &mut ind,
         );
-        // The tanks' walls stand outside x in [0, 0.6], y >= 0; their normals as a scene
-        // built from boxes carries them.
-        let (box_lo, box_hi) = (Vector::<2>::zeros(), Vector::<2>::new(0.6, 1e3));
-        let normals: Vec<Vector<2>> = walls
+        // The tanks' walls stand outside [0, 0.6] on the horizontal axes and below 0 on the
+        // vertical one; their normals as a scene built from boxes carries them.
+        let box_lo = Vector::<D>::zeros();
+        let mut box_hi = Vector::<D>::from_element(0.6);
+        box_hi[D - 1] = 1e3;
+        let normals: Vec<Vector<D>> = walls
             .iter()
             .map(|w| crate::geometry::box_wall_normal(w, &box_lo, &box_hi))
             .collect();
@@ -485,6 +498,61 @@ mod tests {
         assert_eq!(wrong, lifted.len());
         for &i in &lifted {
             assert!(ind[i].normal[1] < -0.9, "{:?}", ind[i].normal);
+        }
+    }
+
+    #[test]
+    fn in_3d_the_scan_marks_the_faces_of_a_cube_and_the_top_of_a_tank() {
+        let dx = 0.03;
+        let k = Kernel::<WendlandC2, 3>::new(1.5 * dx);
+        let mut seed = 4242_u64;
+        // A free cube [0, 0.3]^3 (1,000 particles): the particles of its six faces.
+        let hi = Vector::<3>::from_element(0.3);
+        let domain = (
+            Vector::<3>::from_element(-0.2),
+            Vector::<3>::from_element(0.5),
+        );
+        let (cube, _, _) = lattice(Vector::<3>::zeros(), hi, dx, &k, domain);
+        let face = |x: &Vector<3>| (0..3).any(|a| x[a] < dx || x[a] > hi[a] - dx);
+        for jitter in [0.0, 0.1] {
+            let xs = jittered(&cube, jitter, dx, &mut seed);
+            let (ind, marked) = detect(&k, domain, &xs, &[], dx.powi(3));
+            for (i, x) in cube.iter().enumerate() {
+                assert_eq!(
+                    marked[i],
+                    face(x),
+                    "cube, jitter {jitter}, {x:?}: div r {}",
+                    ind[i].div_r
+                );
+            }
+        }
+        // Water [0, 0.6]^2 x [0, 0.24] in a tank of three wall layers whose sides rise to
+        // 0.45: the top layer only, not the water along the walls and the floor.
+        let (water_hi, t) = (Vector::<3>::new(0.6, 0.6, 0.24), 3.0 * dx);
+        let domain = (
+            Vector::<3>::from_element(-0.2),
+            Vector::<3>::new(0.8, 0.8, 0.6),
+        );
+        let (water, _, _) = lattice(Vector::<3>::zeros(), water_hi, dx, &k, domain);
+        let walls: Vec<Vector<3>> = lattice_box(
+            Vector::<3>::from_element(-t),
+            Vector::<3>::new(0.6 + t, 0.6 + t, 0.45),
+            dx,
+        )
+        .into_iter()
+        .filter(|x| x[0] < 0.0 || x[0] > 0.6 || x[1] < 0.0 || x[1] > 0.6 || x[2] < 0.0)
+        .collect();
+        for jitter in [0.0, 0.1] {
+            let xs = jittered(&water, jitter, dx, &mut seed);
+            let (ind, marked) = detect(&k, domain, &xs, &walls, dx.powi(3));
+            for (i, x) in water.iter().enumerate() {
+                let top = x[2] > water_hi[2] - dx;
+                assert_eq!(
+                    marked[i], top,
+                    "tank, jitter {jitter}, {x:?}: div r {}",
+                    ind[i].div_r
+                );
+            }
         }
     }
 }
