@@ -395,3 +395,53 @@ fn the_delta_form_is_the_one_named_when_the_shift_correction_needs_the_density_g
         );
     }
 }
+
+/// The 3D Taylor-Green vortex on the periodic unit cube, 10 particles a side, with a uniform
+/// drift and a pseudo-random velocity on top: a disordered flow in a box without walls.
+fn stirred_box_3d() -> Scene<3> {
+    let mut scene = sph_core::samples::taylor_green_3d(10, 100.0);
+    sph_core::samples::stir(&mut scene.fluid, Vector::<3>::new(0.3, -0.2, 0.1), 0.2, 7);
+    scene
+}
+
+#[test]
+fn a_3d_periodic_box_conserves_mass_and_momentum_to_round_off() {
+    // Every pair term of WCSPH is antisymmetric (the symmetric pressure gradient, Monaghan's
+    // artificial viscosity, the Morris and Monaghan-Cleary laminar terms, the transport
+    // velocity's extra stress, the cleaning force), so the momentum changes by round-off
+    // only, whatever the particle arrangement; the masses are fixed. Shifting moves the
+    // particles, not their velocities. Measured over 150 steps (t = 0.49 to 0.50): 7e-16 to
+    // 1.2e-15 of sum m |v| for the momentum, at most 7e-16 for the mass; a term that is not
+    // antisymmetric shows orders of magnitude above (below).
+    let scene = stirred_box_3d();
+    for opts in [
+        &[][..],
+        &["alpha=0.1", "viscous_form=monaghan-cleary"][..],
+        &["delta_form=antuono"][..],
+        &["shifting=on"][..],
+        &["tvf=on"][..],
+        &["cleaning=on"][..],
+        &["div_correction=on"][..],
+        &["integrator=rk2", "kernel=cubic-spline"][..],
+    ] {
+        let mut s = solver3(&scene, opts);
+        let d = sph_core::samples::drift_over(s.as_mut(), 150).unwrap();
+        assert!(d.mass < 1e-12, "{opts:?}: {d:?}");
+        assert!(d.momentum < 1e-12, "{opts:?}: {d:?}");
+        // The state moved: time advanced and the disordered velocities changed by a good
+        // part of the largest speed (measured 0.66 to 0.76).
+        assert!(d.time > 0.4 && d.velocity_change > 0.3, "{opts:?}: {d:?}");
+    }
+    // The measure sees a term that is not antisymmetric: the shift correction's Taylor step
+    // u += (grad u) dr is per particle, not per pair (measured 5.0e-5).
+    let mut s = solver3(&scene, &["shifting=on", "shift_correct=on"]);
+    let d = sph_core::samples::drift_over(s.as_mut(), 150).unwrap();
+    assert!(d.momentum > 1e-9, "shift_correct: {d:?}");
+}
+
+/// A 3D solver of `scene` with `opts`, with the kernel the options choose.
+fn solver3(scene: &Scene<3>, opts: &[&str]) -> Box<dyn Solver<3> + Send> {
+    let items: Vec<String> = opts.iter().map(|s| s.to_string()).collect();
+    let mut om = OptionMap::parse(&items).unwrap();
+    crate::new_solver(scene, &mut om).unwrap()
+}
