@@ -308,3 +308,37 @@ fn results_do_not_depend_on_the_thread_count() {
     assert!(scene.fluid.len() > 2 * 256);
     assert_eq!(run(1), run(2));
 }
+
+#[test]
+fn a_3d_periodic_box_conserves_mass_and_momentum_to_round_off() {
+    // The 3D Taylor-Green vortex on the periodic unit cube, 10 particles a side, with a
+    // uniform drift and a pseudo-random velocity on top; every transport, four Riemann
+    // solvers, MUSCL on the pressure, both integrators. The pair fluxes are evaluated once
+    // per pair (F_ij = -F_ji to the last bit), so mass and momentum change by the round-off
+    // of the sums only. Measured over 60 steps (t = 0.49 to 0.51): mass 6e-15 to 1e-14,
+    // momentum 8e-16 to 3.5e-15 of sum m |v| (both grow with the step count: 1.7e-14 and
+    // 8e-15 after 200 steps).
+    let mut scene = sph_core::samples::taylor_green_3d(10, 100.0);
+    sph_core::samples::stir(&mut scene.fluid, Vector::<3>::new(0.3, -0.2, 0.1), 0.2, 7);
+    for opts in [
+        &[][..],
+        &["transport=lagrangian", "riemann=exact"][..],
+        &[
+            "transport=shifted",
+            "riemann=hll",
+            "limiter=minmod",
+            "pressure_muscl=on",
+        ][..],
+        &["transport=eulerian", "riemann=rusanov", "integrator=rk2"][..],
+    ] {
+        let items: Vec<String> = opts.iter().map(|s| s.to_string()).collect();
+        let mut om = OptionMap::parse(&items).unwrap();
+        let mut s = crate::new_solver(&scene, &mut om).unwrap();
+        let d = sph_core::samples::drift_over(s.as_mut(), 60).unwrap();
+        assert!(d.mass < 1e-12, "{opts:?}: {d:?}");
+        assert!(d.momentum < 1e-12, "{opts:?}: {d:?}");
+        // The state moved: time advanced and the disordered velocities changed by a good
+        // part of the largest speed.
+        assert!(d.time > 0.3 && d.velocity_change > 0.3, "{opts:?}: {d:?}");
+    }
+}
