@@ -295,3 +295,58 @@ fn three_dimensional_shear_wave_conserves_and_decays() {
     let rate = (e1 / e0).ln() / (-2.0 * 0.01 * (2.0 * std::f64::consts::PI).powi(2) * t);
     assert!((rate - 1.0).abs() < 0.1, "decay rate / exact = {rate}");
 }
+
+/// The 3D Taylor-Green vortex on the periodic unit cube, 10 particles a side, with a uniform
+/// drift and a pseudo-random velocity on top: a disordered flow in a box without walls.
+fn stirred_box_3d() -> Scene<3> {
+    let mut scene = sph_core::samples::taylor_green_3d(10, 100.0);
+    sph_core::samples::stir(&mut scene.fluid, Vector::<3>::new(0.3, -0.2, 0.1), 0.2, 7);
+    scene
+}
+
+/// The 3D drift of `steps` steps with `opts` (quadrature geometry, the only one in 3D).
+fn drift_3d(scene: &Scene<3>, opts: &[&str], steps: usize) -> sph_core::samples::Drift {
+    let items: Vec<String> = opts.iter().map(|s| s.to_string()).collect();
+    let mut om = OptionMap::parse(&items).unwrap();
+    let mut s = crate::new_solver(scene, &mut om).unwrap();
+    sph_core::samples::drift_over(s.as_mut(), steps).unwrap()
+}
+
+/// Fixed particles in a 3D periodic box: the interface fluxes are evaluated once per pair
+/// (F_ij = -F_ji to the last bit), so mass and momentum change by the round-off of the sums
+/// only. Measured over 200 steps (t = 0.8): mass 3e-15 to 1.9e-14, momentum 7e-16 to 8e-15
+/// of sum m |v|.
+#[test]
+fn a_3d_periodic_box_of_fixed_particles_conserves_mass_and_momentum_to_round_off() {
+    let scene = stirred_box_3d();
+    for opts in [
+        &[][..],
+        &["motion=eulerian", "riemann=exact"][..],
+        &["motion=eulerian", "riemann=rusanov", "integrator=rk2"][..],
+    ] {
+        let d = drift_3d(&scene, opts, 200);
+        assert!(d.mass < 1e-12, "{opts:?}: {d:?}");
+        assert!(d.momentum < 1e-12, "{opts:?}: {d:?}");
+        // The state moved: time advanced and the disordered velocities changed by a good
+        // part of the largest speed.
+        assert!(d.time > 0.5 && d.velocity_change > 0.3, "{opts:?}: {d:?}");
+    }
+}
+
+/// Moving particles in a 3D periodic box: the volumes and interface vectors are recomputed
+/// every stage (0.4 s a step at 1000 particles, hence few steps) and the fluxes still cancel
+/// pair by pair. Measured: mass 2.7e-15 and 4.1e-15, momentum 1.4e-15 and 1.7e-15 of
+/// sum m |v| (corrected, lagrangian).
+#[test]
+fn a_3d_periodic_box_of_moving_particles_conserves_mass_and_momentum_to_round_off() {
+    let scene = stirred_box_3d();
+    for (opts, steps) in [
+        (&["motion=corrected", "riemann=hll"][..], 15),
+        (&["motion=lagrangian", "riemann=acoustic"][..], 10),
+    ] {
+        let d = drift_3d(&scene, opts, steps);
+        assert!(d.mass < 1e-12, "{opts:?}: {d:?}");
+        assert!(d.momentum < 1e-12, "{opts:?}: {d:?}");
+        assert!(d.time > 0.03 && d.velocity_change > 0.05, "{opts:?}: {d:?}");
+    }
+}
