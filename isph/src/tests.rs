@@ -411,3 +411,66 @@ fn the_shift_correction_moves_the_velocity_with_the_particle() {
         "plain {plain}, corrected {corrected}"
     );
 }
+
+/// The 3D ISPH solver of `scene` with `opts`.
+fn isph3(scene: &Scene<3>, opts: &[&str]) -> IsphSolver<WendlandC2, 3> {
+    let mut om = OptionMap::parse(&opts.iter().map(|s| s.to_string()).collect::<Vec<_>>()).unwrap();
+    let o = IsphOptions::from_map(&mut om, scene).unwrap();
+    Isph::<WendlandC2, 3>::build(scene, o).unwrap()
+}
+
+/// ISPH is not momentum conserving by design: its pressure gradient is the difference form
+/// `sum_j V_j (p_j - p_i) grad W_ij` (renormalised with `grad_correction`), exact for a
+/// linear pressure but not antisymmetric in the pair. With `m = rho0 V` its net force is
+/// `(2 / rho0) sum_j m_j p_j S_j`, `S_j = sum_i V_i grad_j W_ji` (without renormalisation),
+/// which vanishes where every particle's `S_j` does: on a regular lattice. So the parts
+/// that should conserve to round-off are tested as such: the viscous prediction (the Morris
+/// pair term, antisymmetric) on any arrangement, and a whole projection step taken at the
+/// positions of the periodic lattice (`advection=trapezoid` projects before moving; the
+/// default drift-kick-drift moves half a step first). Over a run the momentum drifts at
+/// the discretisation's level, which shifting keeps small by keeping the particles regular.
+#[test]
+fn a_3d_periodic_box_conserves_momentum_where_the_scheme_is_antisymmetric() {
+    let mut scene = sph_core::samples::taylor_green_3d(10, 100.0);
+    sph_core::samples::stir(&mut scene.fluid, Vector::<3>::new(0.3, -0.2, 0.1), 0.2, 7);
+    let momentum = |s: &IsphSolver<WendlandC2, 3>, v: &[Vector<3>]| {
+        let f = &s.frame.fluid;
+        let q = (0..f.len()).fold(Vector::<3>::zeros(), |q, i| q + v[i] * f.m[i]);
+        let scale: f64 = (0..f.len()).map(|i| f.m[i] * f.v[i].norm()).sum();
+        (q, scale)
+    };
+    // The prediction on a disordered arrangement (30 steps without shifting): measured
+    // 3.7e-16 of sum m |v|, for a velocity change of 6.6e-3 at dt = 0.01.
+    let mut s = isph3(&scene, &["shifting=off"]);
+    for _ in 0..30 {
+        s.step().unwrap();
+    }
+    s.ensure_index();
+    let n = s.frame.fluid.len();
+    s.method.u_star.resize(n, Vector::zeros());
+    s.method.predict(&s.frame, 0.01);
+    let (q0, scale) = momentum(&s, &s.frame.fluid.v);
+    let (q1, _) = momentum(&s, &s.method.u_star);
+    let dv = (0..n)
+        .map(|i| (s.method.u_star[i] - s.frame.fluid.v[i]).norm())
+        .fold(0.0, f64::max);
+    assert!((q1 - q0).norm() < 1e-12 * scale, "prediction: {q0} -> {q1}");
+    assert!(dv > 1e-3, "the prediction changed the velocities: {dv}");
+    // One step projected on the lattice: measured 2.4e-16 (2.6e-16 without the gradient
+    // correction); the second step, from moved particles, drifts by 1.2e-5.
+    for opts in [
+        &["advection=trapezoid"][..],
+        &["advection=trapezoid", "grad_correction=off"][..],
+    ] {
+        let mut s = isph3(&scene, opts);
+        let d = sph_core::samples::drift_over(&mut s, 1).unwrap();
+        assert!(d.mass < 1e-12 && d.momentum < 1e-12, "{opts:?}: {d:?}");
+        assert!(d.time > 0.01 && d.velocity_change > 0.01, "{opts:?}: {d:?}");
+    }
+    // A run with the defaults (shifting on): the masses are fixed, the momentum drifts by
+    // 2.2e-4 of sum m |v| over 200 steps (t = 5.7), 8.1e-3 without shifting.
+    let mut s = isph3(&scene, &[]);
+    let d = sph_core::samples::drift_over(&mut s, 200).unwrap();
+    assert!(d.mass < 1e-12 && d.momentum < 1e-3, "{d:?}");
+    assert!(d.time > 5.0 && d.velocity_change > 0.3, "{d:?}");
+}
