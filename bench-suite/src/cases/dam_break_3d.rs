@@ -49,10 +49,11 @@ pub const IMPACT_LEVEL: f64 = 0.1;
 pub const AVERAGE_WIDTH: f64 = 0.005;
 /// Samples over the run (every 2 ms).
 pub const SAMPLES: usize = 3000;
-/// The walls rise this many tank heights: the run-up jet on the far wall (x = 0) rises past
-/// the 1 m rim in WCSPH (at N = 10 a particle went over it at t = 1.16 s and left the
-/// domain); below the rim the flow is the same.
-pub const HEADROOM: f64 = 2.0;
+/// The walls rise this many tank heights, as in dam-break-impact: the run-up jet on the far
+/// wall (x = 0) rises far past the 1 m rim in WCSPH (at N = 20 with walls of twice the tank's
+/// height, particles reached their top, 1.98 m, at t = 1.17 s, fell into the wall block from
+/// above and one left the domain through it); below the rim the flow is the same.
+pub const HEADROOM: f64 = 3.0;
 
 const PARAMS: &[ParamSpec] = &[];
 
@@ -168,7 +169,7 @@ impl Case<3> for DamBreak3d {
         let v3 = |a: [f64; 3]| Vector::<3>::from_fn(|k, _| on_lattice(a[k]));
         let size = v3(TANK);
         let mut walled = size;
-        walled[2] = on_lattice(HEADROOM * TANK[2]);
+        walled[2] = HEADROOM * size[2];
         let (lo, hi) = (v3(OBSTACLE.0), v3(OBSTACLE.1));
         let column_lo = Vector::<3>::new(size[0] - on_lattice(TANK[0] - COLUMN_START), 0.0, 0.0);
         let column_hi = Vector::<3>::new(size[0], size[1], DEPTH);
@@ -382,9 +383,9 @@ mod tests {
         assert!((normals[*front] - Vector::<3>::x()).norm() < 1e-12);
         assert!((s.derived["obstacle_front_x"].as_f64().unwrap() - 0.825).abs() < 1e-12);
         assert!((s.derived["obstacle_top_z"].as_f64().unwrap() - 0.165).abs() < 1e-12);
-        // The walls rise twice the tank's height (the domain's top).
-        assert!((sc.domain_max[2] - 1.98).abs() < 1e-12);
-        assert!(sc.walls.x.iter().all(|w| w[2] < 1.98));
-        assert!(sc.walls.x.iter().any(|w| w[2] > 1.9));
+        // The walls rise three times the tank's height (the domain's top).
+        assert!((sc.domain_max[2] - 2.97).abs() < 1e-12);
+        assert!(sc.walls.x.iter().all(|w| w[2] < 2.97));
+        assert!(sc.walls.x.iter().any(|w| w[2] > 2.9));
     }
 }
