@@ -26,11 +26,14 @@ const RESOLUTIONS: &[(&str, usize)] = &[
     ("hydrostatic-3d", 6),
     ("duct", 8),
     ("taylor-green-3d", 10),
+    ("dam-break-3d", 10),
 ];
 
-/// Cases whose declared metrics need a longer run than their default end: taylor-green-3d
-/// measures its dissipation peak only from t = 12 on (CASES.md).
-const LONGER_RUNS: &[(&str, f64)] = &[("taylor-green-3d", 12.5)];
+/// Cases run to another end than their own: taylor-green-3d measures its dissipation peak
+/// only from t = 12 on (CASES.md); dam-break-3d's 6 s take minutes at N = 10, the coarsest
+/// lattice whose box holds the kernel's support (the impact on the box at 0.39 s and the
+/// column's fall are in its first 0.6 s).
+const RUN_ENDS: &[(&str, f64)] = &[("taylor-green-3d", 12.5), ("dam-break-3d", 0.6)];
 
 /// A known isph blow-up at the resolution of [`RESOLUTIONS`]: the case, and the time (s)
 /// before which the run must not blow up.
@@ -112,7 +115,7 @@ fn isph_runs_every_case_it_supports() {
             .iter()
             .find(|(c, _)| *c == name)
             .unwrap_or_else(|| panic!("no test resolution for {name}: add it to RESOLUTIONS"));
-        let t_end = LONGER_RUNS.iter().find(|(c, _)| *c == name).map(|r| r.1);
+        let t_end = RUN_ENDS.iter().find(|(c, _)| *c == name).map(|r| r.1);
         let s = run_isph(name, n, t_end);
         println!(
             "{name} N={n}: {} steps, stable {}, {:?}, {:?}",

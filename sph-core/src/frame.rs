@@ -287,6 +287,7 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
                 carry(order, &mut self.scratch);
             }
             self.fluid_list.mark_sorted();
+            mark_fluid_reach(&mut self.fluid_list, self.walls.len());
             if self.skin.skin() > 0.0 {
                 // Without a skin every refresh rebuilds: no positions to remember.
                 self.skin.record(&self.fluid.x);
@@ -344,6 +345,7 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
                 spec.wrap(x);
             }
             self.fluid_list.build(&self.fluid.x);
+            mark_fluid_reach(&mut self.fluid_list, self.walls.len());
             self.skin = SkinTracker::new(self.skin.skin());
         }
         self.timings.add("neighbours", t0.elapsed().as_secs_f64());
@@ -698,6 +700,7 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
                 .map(|c| Vector::<D>::from_fn(|k, _| c[k]))
                 .collect();
             frame.fluid_list.build(&built);
+            mark_fluid_reach(&mut frame.fluid_list, frame.walls.len());
             if frame.fluid_list.order_is_identity() {
                 frame.fluid_list.mark_sorted();
                 frame.skin.record(&built);
@@ -724,6 +727,18 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
 
     fn wall_pressure(&self, x: &Vector<D>) -> Option<f64> {
         self.method.wall_pressure(&self.frame, x)
+    }
+}
+
+/// After a build of the fluid list: marks the cells from which a query finds no fluid
+/// ([`CellList::mark_reach`]), so that the wall pass, a fluid query from every wall particle,
+/// returns at once for the dry ones; the answers are the same. Marking visits every cell, so
+/// it is done only where the wall particles outnumber the cells (a tall 3D tank: dam-break-3d
+/// at N = 10 has 57k wall particles on 26k cells, and its run is a quarter faster; the 2D
+/// dam-break at N = 20 has fewer walls than cells, and marking made it a tenth slower).
+fn mark_fluid_reach<const D: usize>(list: &mut CellList<D>, walls: usize) {
+    if walls > list.spec().cell_count() {
+        list.mark_reach();
     }
 }
 

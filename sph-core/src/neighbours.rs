@@ -340,14 +340,16 @@ impl<const D: usize> CellList<D> {
 
     /// Records, per cell, whether a query from it would find any cell run non-empty, so that
     /// later queries far from every point skip their walk; their results are unchanged (an
-    /// empty fold returns its initial value). For a list built once and queried many times:
-    /// the walls, whose list is queried by every fluid particle at every rate evaluation. The
-    /// next build forgets it.
+    /// empty fold returns its initial value). For a list queried many times from far away:
+    /// the walls, queried by every fluid particle at every rate evaluation, and the fluid,
+    /// queried by every wall particle in the wall pass. The next build forgets it.
     pub fn mark_reach(&mut self) {
         self.reached.clear();
         let spec = &self.spec;
         let dims = spec.dims;
         let reached: Vec<bool> = (0..spec.cell_count())
+            .into_par_iter()
+            .with_min_len(4096)
             .map(|idx| {
                 let mut centre = spec.origin;
                 let mut rest = idx;
