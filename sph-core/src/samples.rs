@@ -14,10 +14,21 @@ pub fn taylor_green(n: usize, re: f64) -> Scene<2> {
     let fluid = fluid_from_positions(&pts, dx, 1.0, taylor_green_velocity, |x| {
         -0.25 * ((4.0 * PI * x[0]).cos() + (4.0 * PI * x[1]).cos())
     });
+    periodic_unit_box("taylor-green", fluid, dx, re)
+}
+
+/// The scene of the Taylor-Green samples: `fluid` in the periodic unit box of any dimension,
+/// rho0 = 1, c0 = 10, U = 1, `nu = 1 / re`, to t = 1.
+fn periodic_unit_box<const D: usize>(
+    name: &str,
+    fluid: ParticleSet<D>,
+    dx: f64,
+    re: f64,
+) -> Scene<D> {
     Scene {
-        name: "taylor-green".into(),
-        domain_min: Vector::<2>::zeros(),
-        domain_max: Vector::<2>::new(1.0, 1.0),
+        name: name.into(),
+        domain_min: Vector::<D>::zeros(),
+        domain_max: Vector::<D>::from_element(1.0),
         dx,
         rho0: 1.0,
         c0: 10.0,
@@ -25,7 +36,7 @@ pub fn taylor_green(n: usize, re: f64) -> Scene<2> {
         u_ref: 1.0,
         physics: Physics {
             viscosity: Some(1.0 / re),
-            periodic: [true, true],
+            periodic: [true; D],
             ..Default::default()
         },
         fluid,
@@ -67,24 +78,7 @@ pub fn taylor_green_3d(n: usize, re: f64) -> Scene<3> {
             ((2.0 * a).cos() + (2.0 * b).cos()) * ((2.0 * c).cos() + 2.0) / 16.0
         },
     );
-    Scene {
-        name: "taylor-green-3d".into(),
-        domain_min: lo,
-        domain_max: hi,
-        dx,
-        rho0: 1.0,
-        c0: 10.0,
-        background_pressure: 0.0,
-        u_ref: 1.0,
-        physics: Physics {
-            viscosity: Some(1.0 / re),
-            periodic: [true; 3],
-            ..Default::default()
-        },
-        fluid,
-        walls: ParticleSet::new(),
-        t_end: 1.0,
-    }
+    periodic_unit_box("taylor-green-3d", fluid, dx, re)
 }
 
 /// The 3D Taylor-Green velocity at t = 0 on the unit cube (U = 1).

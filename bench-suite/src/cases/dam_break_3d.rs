@@ -9,7 +9,9 @@
 //! x = 0.825 m), the sensors sit on the rounded faces at the stated heights and the gauges at
 //! the stated x, all at y = 0.5 m.
 
-use super::{json_values, wall_layers, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{
+    gravity_tank_scene, json_values, wall_layers, Case, CaseInfo, Curve, Observer, Outcome, Setup,
+};
 use crate::metrics::{first_rise, moving_average, rms_against};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, KLEEFSMAN};
@@ -18,7 +20,7 @@ use sph_core::boundary::WallSlip;
 use sph_core::geometry::{add_box_obstacle, lattice_box, OpenTank};
 use sph_core::scene::fluid_from_positions;
 use sph_core::sensors::height_gauge;
-use sph_core::{Physics, Scene, Solver, Vector};
+use sph_core::{Solver, Vector};
 use std::collections::BTreeMap;
 
 /// Density of water.
@@ -188,26 +190,17 @@ impl Case<3> for DamBreak3d {
         add_box_obstacle(&mut tank.walls, &lo, &hi, dx, RHO0, layers, exposed);
         let u_ref = (2.0 * G * DEPTH).sqrt();
         let c0 = 10.0 * u_ref;
-        let scene = Scene {
-            name: INFO.name.into(),
-            domain_min: tank.domain_min,
-            domain_max: tank.domain_max,
-            dx,
-            rho0: RHO0,
-            c0,
-            background_pressure: 0.0,
-            u_ref,
-            physics: Physics {
-                gravity: Some(Vector::<3>::new(0.0, 0.0, -G)),
-                walls: true,
-                wall_slip: WallSlip::FreeSlip,
-                free_surface: true,
-                ..Default::default()
-            },
+        let scene = gravity_tank_scene(
+            INFO.name,
+            tank,
             fluid,
-            walls: tank.walls,
-            t_end: T_END,
-        };
+            dx,
+            RHO0,
+            G,
+            u_ref,
+            WallSlip::FreeSlip,
+            T_END,
+        );
         let derived = json_values([
             ("c0", c0),
             ("g", G),

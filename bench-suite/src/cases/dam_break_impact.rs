@@ -5,7 +5,10 @@
 //! `t sqrt(g / H)` (the data file's note).
 
 use super::user_scene::{derived, export_case, BoxLayout};
-use super::{json_values, metric_map, open_tank, Case, CaseInfo, Curve, Observer, Outcome, Setup};
+use super::{
+    gravity_tank_scene, json_values, metric_map, open_tank, Case, CaseInfo, Curve, Observer,
+    Outcome, Setup,
+};
 use crate::metrics::{first_rise, moving_average, rms_against, weighted_mean};
 use crate::params::{ParamSpec, Params};
 use crate::reference::{Table, BUCHNER};
@@ -13,7 +16,7 @@ use anyhow::Result;
 use sph_core::boundary::WallSlip;
 use sph_core::geometry::lattice_box;
 use sph_core::scene::fluid_from_positions;
-use sph_core::{Physics, Scene, Solver, Vector};
+use sph_core::{Solver, Vector};
 
 /// Density of water.
 pub const RHO0: f64 = 1000.0;
@@ -164,26 +167,17 @@ impl Case<2> for DamBreakImpact {
         let tank = open_tank(length, HEADROOM * height, dx, RHO0);
         let u_ref = (2.0 * G * H).sqrt();
         let c0 = 10.0 * u_ref;
-        let scene = Scene {
-            name: INFO.name.into(),
-            domain_min: tank.domain_min,
-            domain_max: tank.domain_max,
-            dx,
-            rho0: RHO0,
-            c0,
-            background_pressure: 0.0,
-            u_ref,
-            physics: Physics {
-                gravity: Some(Vector::<2>::new(0.0, -G)),
-                walls: true,
-                wall_slip: WallSlip::FreeSlip,
-                free_surface: true,
-                ..Default::default()
-            },
+        let scene = gravity_tank_scene(
+            INFO.name,
+            tank,
             fluid,
-            walls: tank.walls,
-            t_end: T_END * (H / G).sqrt(),
-        };
+            dx,
+            RHO0,
+            G,
+            u_ref,
+            WallSlip::FreeSlip,
+            T_END * (H / G).sqrt(),
+        );
         let derived = json_values([
             ("c0", c0),
             ("g", G),

@@ -5,8 +5,8 @@
 
 use super::user_scene::{derived, export_case, BoxLayout};
 use super::{
-    jitter, json_values, metric_map, open_tank, perturb, surface_level, Case, CaseInfo, Curve,
-    Observer, Outcome, Setup, PERTURB_PARAM,
+    gravity_tank_scene, jitter, json_values, metric_map, open_tank, perturb, surface_level, Case,
+    CaseInfo, Curve, Observer, Outcome, Setup, PERTURB_PARAM,
 };
 use crate::metrics::ErrorNorms;
 use crate::params::{ParamSpec, Params};
@@ -15,7 +15,7 @@ use sph_core::diagnostics::integrals;
 use sph_core::geometry::lattice_box;
 use sph_core::scene::fluid_from_positions;
 use sph_core::solver::Probe;
-use sph_core::{Physics, Scene, Solver, Vector};
+use sph_core::{Solver, Vector};
 use std::collections::BTreeMap;
 
 /// Density of water.
@@ -144,27 +144,18 @@ pub fn tank_at_rest<const D: usize>(
     let u_ref = (G * depth).sqrt();
     let c0 = 10.0 * u_ref;
     let t_end = 20.0 * (depth / G).sqrt();
-    let mut gravity = Vector::<D>::zeros();
-    gravity[D - 1] = -G;
-    let scene = Scene {
-        name: info.name.into(),
-        domain_min: tank.domain_min,
-        domain_max: tank.domain_max,
-        dx,
-        rho0: RHO0,
-        c0,
-        background_pressure: 0.0,
-        u_ref,
-        physics: Physics {
-            gravity: Some(gravity),
-            walls: true,
-            free_surface: true,
-            ..Default::default()
-        },
+    // The wall condition of Physics' default (the hydrostatic state has no shear).
+    let scene = gravity_tank_scene(
+        info.name,
+        tank,
         fluid,
-        walls: tank.walls,
+        dx,
+        RHO0,
+        G,
+        u_ref,
+        Default::default(),
         t_end,
-    };
+    );
     let derived = json_values([
         ("c0", c0),
         ("g", G),

@@ -347,6 +347,45 @@ pub fn open_tank<const D: usize>(width: f64, height: f64, dx: f64, rho0: f64) ->
     OpenTank::new(width, height, dx, rho0, wall_layers(dx))
 }
 
+/// The scene of water under gravity (along the last axis) with a free surface in an open
+/// tank: the domain and walls of `tank`, c0 = 10 u_ref, no background pressure, inviscid
+/// with the wall condition `wall_slip`.
+#[allow(clippy::too_many_arguments)]
+pub fn gravity_tank_scene<const D: usize>(
+    name: &str,
+    tank: OpenTank<D>,
+    fluid: ParticleSet<D>,
+    dx: f64,
+    rho0: f64,
+    g: f64,
+    u_ref: f64,
+    wall_slip: sph_core::boundary::WallSlip,
+    t_end: f64,
+) -> Scene<D> {
+    let mut gravity = Vector::<D>::zeros();
+    gravity[D - 1] = -g;
+    Scene {
+        name: name.into(),
+        domain_min: tank.domain_min,
+        domain_max: tank.domain_max,
+        dx,
+        rho0,
+        c0: 10.0 * u_ref,
+        background_pressure: 0.0,
+        u_ref,
+        physics: sph_core::Physics {
+            gravity: Some(gravity),
+            walls: true,
+            wall_slip,
+            free_surface: true,
+            ..Default::default()
+        },
+        fluid,
+        walls: tank.walls,
+        t_end,
+    }
+}
+
 /// Wall particles around the box `[lo, hi]` ([`sph_core::geometry::box_walls`]) in
 /// [`wall_layers`] layers.
 pub fn box_walls<const D: usize>(
