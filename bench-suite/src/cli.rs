@@ -40,7 +40,8 @@ pub enum Command {
     /// Scene files: `--example` prints a commented one to start from.
     Scene(SceneArgs),
     /// Stability stress tests of one case (CFL sweep, long run, disorder, high Re, tension;
-    /// those that apply to it); `study stress` runs them all.
+    /// those that apply to it) or of the impact scenes (`stress impact`); `study stress`
+    /// runs them all.
     Stress(StressArgs),
 }
 
@@ -108,7 +109,8 @@ pub struct SceneArgs {
 /// Arguments of `bench-suite stress`.
 #[derive(Debug, Args)]
 pub struct StressArgs {
-    /// Case name; the tests that apply to it run.
+    /// Case name; the tests that apply to it run (`impact`: the impact scenes, drops and
+    /// jets on wedges and a dam break over a triangle).
     pub case: String,
     /// Method(s): wcsph, isph, sph-ale, fvpm (repeatable; default: every implemented one).
     #[arg(long)]

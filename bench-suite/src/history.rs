@@ -10,6 +10,9 @@
 //! - `max_speed` = the largest particle speed of any record, over U;
 //!
 //! with M the fluid mass and U the scene's reference speed.
+//!
+//! `mass` is the fluid's mass in the domain and `mass_out` the mass removed at the outflow
+//! sides so far (`sph_core::solver::Outflow`): their sum is the initial mass to round-off.
 
 use sph_core::diagnostics::integrals;
 use sph_core::{ParticleSet, Vector};
@@ -18,7 +21,7 @@ use sph_core::{ParticleSet, Vector};
 pub const FILE: &str = "integrals.csv";
 
 /// Its columns.
-pub const HEADER: [&str; 10] = [
+pub const HEADER: [&str; COLUMNS] = [
     "t",
     "kinetic_energy",
     "potential_energy",
@@ -29,7 +32,12 @@ pub const HEADER: [&str; 10] = [
     "mean_density",
     "max_density_deviation",
     "max_speed",
+    "mass",
+    "mass_out",
 ];
+
+/// The number of columns.
+const COLUMNS: usize = 12;
 
 /// The drift figures of a history, with the names the summary's `params` give them.
 pub const DRIFT_KEYS: [&str; 4] = [
@@ -44,7 +52,7 @@ pub const DRIFT_KEYS: [&str; 4] = [
 pub struct History<const D: usize> {
     rho0: f64,
     gravity: Option<Vector<D>>,
-    rows: Vec<[f64; 10]>,
+    rows: Vec<[f64; COLUMNS]>,
     mass: f64,
     u_ref: f64,
 }
@@ -62,8 +70,8 @@ impl<const D: usize> History<D> {
         }
     }
 
-    /// Records the fluid at time `t`.
-    pub fn record(&mut self, fluid: &ParticleSet<D>, t: f64) {
+    /// Records the fluid at time `t`, after `mass_out` has left through the outflow sides.
+    pub fn record(&mut self, fluid: &ParticleSet<D>, t: f64, mass_out: f64) {
         let i = integrals(fluid, t, self.rho0, self.gravity);
         let n = fluid.len().max(1) as f64;
         let mean_rho = fluid.rho.iter().sum::<f64>() / n;
@@ -79,6 +87,8 @@ impl<const D: usize> History<D> {
             mean_rho,
             i.max_density_deviation,
             i.max_speed,
+            self.mass,
+            mass_out,
         ]);
     }
 
@@ -88,8 +98,13 @@ impl<const D: usize> History<D> {
         self.rows = rows
             .into_iter()
             .map(|r| {
-                <[f64; 10]>::try_from(r.as_slice())
-                    .map_err(|_| anyhow::anyhow!("a history row of {} numbers, not 10", r.len()))
+                <[f64; COLUMNS]>::try_from(r.as_slice()).map_err(|_| {
+                    anyhow::anyhow!(
+                        "a history row of {} numbers, not {COLUMNS} (a checkpoint of an older \
+                         version: start the run again)",
+                        r.len()
+                    )
+                })
             })
             .collect::<anyhow::Result<_>>()?;
         self.mass = fluid.m.iter().sum();
@@ -107,7 +122,7 @@ impl<const D: usize> History<D> {
         if self.rows.len() < 2 {
             return None;
         }
-        let energy = |r: &[f64; 10]| r[1] + r[2];
+        let energy = |r: &[f64; COLUMNS]| r[1] + r[2];
         let u = if self.u_ref > 0.0 { self.u_ref } else { 1.0 };
         let energy_scale = 0.5 * self.mass * u * u;
         let momentum = ((3..6).map(|k| (last[k] - first[k]).powi(2)).sum::<f64>()).sqrt();
@@ -138,9 +153,9 @@ mod tests {
     #[test]
     fn drifts_measure_energy_momentum_density_and_speed_against_the_scales() {
         let mut h = History::<2>::new(1.0, None, 2.0);
-        h.record(&set(1.0, 1.0), 0.0);
+        h.record(&set(1.0, 1.0), 0.0, 0.0);
         assert!(h.drifts().is_none());
-        h.record(&set(2.0, 1.1), 1.0);
+        h.record(&set(2.0, 1.1), 1.0, 0.5);
         let [e, p, rho, speed] = h.drifts().unwrap();
         // M = 4, U = 2: E 2 -> 8 over M U^2 / 2 = 8; P 4 -> 8 over M U = 8.
         assert!((e - 0.75).abs() < 1e-12, "{e}");
@@ -149,5 +164,6 @@ mod tests {
         assert!((speed - 1.0).abs() < 1e-12, "{speed}");
         assert_eq!(h.rows().len(), 2);
         assert_eq!(h.rows()[1].len(), HEADER.len());
+        assert_eq!(h.rows()[1][10..], [4.0, 0.5]);
     }
 }

@@ -8,6 +8,7 @@
 //! | [`variants`] | the method registry (`wcsph`, `isph`, `sph-ale`, `fvpm`) |
 //! | [`run`] | the runner: one case, one variant, one resolution |
 //! | [`history`] | the integral quantities of a run over time (`integrals.csv`) and their drifts |
+//! | [`watch`] | what a run warns about once: the flow outrunning `u_ref`, the fluid leaving |
 //! | [`records`] | what runs leave behind: `RunSummary` (`summary.json`), `RunRecord`, `results.csv` rows |
 //! | [`params`] | `--set key=value` case parameters |
 //! | [`machine`] | what the machine offers a run (available memory) |
@@ -37,7 +38,7 @@
 //! run                                    the runner (builds a case, drives a variant)
 //! variants                               the method registry; which case a variant cannot run
 //! cases/                                 the cases: a leaf above the base (imports neither run nor variants)
-//! history                                integrals.csv and drifts (imports no crate module)
+//! history  watch                         integrals.csv and drifts; run warnings (import no crate module)
 //! records                                RunSummary, RunRecord, ResultRow (imports no crate module)
 //! params  metrics  reference  rng  plot  machine  the base (import no crate module)
 //! ```
@@ -64,3 +65,4 @@ pub mod stress;
 pub mod stress_report;
 pub mod study;
 pub mod variants;
+pub mod watch;

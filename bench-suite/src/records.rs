@@ -58,6 +58,10 @@ pub struct RunSummary {
     pub params: BTreeMap<String, serde_json::Value>,
     /// Seconds per solver pass.
     pub timings: BTreeMap<String, f64>,
+    /// What the run warned about while it went on (the flow outran the sound speed's
+    /// reference speed, much of the fluid left): each once, with its figure and remedy.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 fn null_as_nan<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {

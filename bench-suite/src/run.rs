@@ -10,6 +10,7 @@ use crate::cases::{self, json, AnyCase, Case, CaseInfo, Outcome};
 use crate::history::History;
 use crate::params::Params;
 use crate::variants;
+use crate::watch::Watch;
 use anyhow::{ensure, Context, Result};
 use serde::{Deserialize, Serialize};
 use sph_core::io::Checkpoint;
@@ -382,9 +383,11 @@ fn write_checkpoint<const D: usize>(
     state: &Loop,
     observer: &dyn cases::Observer<D>,
     history: &History<D>,
+    watch: &Watch,
     snapshots: &[Vec<f64>],
 ) -> Result<()> {
     let mut cp = solver.checkpoint();
+    cp.values.extend(watch.checkpoint_values());
     cp.values.extend(
         LOOP_KEYS
             .iter()
@@ -478,6 +481,7 @@ pub fn run_with<const D: usize>(
 
     let bar = progress_bar(req.progress, t_end);
     let mut history = History::new(scene.rho0, scene.physics.gravity, scene.u_ref);
+    let mut watch = Watch::new(&scene);
     let sample_dt = t_end / observer.samples().max(1) as f64;
     let checkpoint_dt = req.checkpoint_every.filter(|&c| c > 0.0);
     let output_dt = req.output_every.filter(|&c| c > 0.0);
@@ -496,6 +500,7 @@ pub fn run_with<const D: usize>(
             .restore(&cp)
             .with_context(|| format!("--resume: {} does not fit this run", path.display()))?;
         let state = Loop::from_checkpoint(&cp)?;
+        watch.restore(&cp);
         let tables: cases::ObserverState = cp
             .arrays
             .iter()
@@ -570,6 +575,13 @@ pub fn run_with<const D: usize>(
                 break;
             }
         }
+        for w in watch.check(solver.as_ref()) {
+            let w = format!("warning: {} with {}: {w}", info.name, req.variant);
+            match &bar {
+                Some(b) => b.println(w),
+                None => eprintln!("{w}"),
+            }
+        }
         let t = solver.time();
         if t >= state.next_sample {
             observe(solver.as_ref(), observer.as_mut(), &mut history, &mut state);
@@ -608,6 +620,7 @@ pub fn run_with<const D: usize>(
                 &state,
                 observer.as_ref(),
                 &history,
+                &watch,
                 &snapshots,
             )?;
         }
@@ -710,6 +723,22 @@ pub fn run_with<const D: usize>(
     for (k, v) in solver.run_stats() {
         all_params.insert(k.to_string(), json(v));
     }
+    let outflow = solver.outflow();
+    if outflow.particles > 0 {
+        let left = [
+            ("outflow_particles", outflow.particles as f64),
+            ("outflow_mass", outflow.mass),
+            ("outflow_share", outflow.mass / watch.initial_mass()),
+            ("outflow_first_t", outflow.first_time),
+            ("outflow_last_t", outflow.last_time),
+        ];
+        for (k, v) in left {
+            all_params.insert(k.to_string(), json(v));
+        }
+    }
+    for (k, v) in watch.params() {
+        all_params.insert(k.to_string(), json(v));
+    }
     let summary = RunSummary {
         case: info.name.to_string(),
         variant: req.variant.clone(),
@@ -735,6 +764,7 @@ pub fn run_with<const D: usize>(
             .iter()
             .map(|&(k, v)| (k.to_string(), v))
             .collect(),
+        warnings: watch.messages(),
     };
     write_summary(&dir.join("summary.json"), &summary)?;
     Ok(RunOutput {
@@ -781,7 +811,7 @@ fn observe<const D: usize>(
 ) {
     let t0 = Instant::now();
     observer.record(solver);
-    history.record(solver.fields().fluid, solver.time());
+    history.record(solver.fields().fluid, solver.time(), solver.outflow().mass);
     state.observe_s += t0.elapsed().as_secs_f64();
 }
 

@@ -12,6 +12,11 @@
 //!    coordinate moved by a uniform amount in `[-F dx / 2, F dx / 2)`, fixed seed).
 //! 4. `high_re`: taylor-green and lid-cavity at [`HIGH_REYNOLDS`].
 //! 5. `tension`: rotating-square to its `t_end` (8), with its `void_time`.
+//! 6. `impact`: users' scenes with impacts ([`IMPACT_SCENES`], scene files of
+//!    `bench-suite/scenes/impact/`): a round drop and a short jet falling on wedges of 15,
+//!    30, 45 and 60 degrees deadrise at 1 and 3 m/s, and a dam break over a triangular
+//!    obstacle, each with its default sound speed; the row gives the largest density
+//!    deviation and the share of the mass that left through the open top.
 //!
 //! Blow-ups are detected by the solver frame (`sph_core::diagnostics::check_state`: NaN or
 //! infinity, density deviation beyond the method's bound, a particle outside the domain, a
@@ -22,7 +27,8 @@
 //! a serial sweep's), and a sweep resumes from the run folders it finds, as a study does.
 //! Rows go to `stability.csv`, the tables and plots to the report ([`crate::stress_report`]).
 
-use crate::cases::{self, AnyCase};
+use crate::cases::user_scene::UserScene;
+use crate::cases::{self, AnyCase, Case};
 use crate::records::RunSummary;
 use crate::run::{self, RunRequest};
 use crate::study::{run_one, PlannedRun};
@@ -69,7 +75,40 @@ pub enum Test {
     HighRe,
     /// rotating-square's tensile instability.
     Tension,
+    /// Drops, jets and a dam break on sloped solids.
+    Impact,
 }
+
+/// The pseudo-case of [`Test::Impact`] (`bench-suite stress impact`): its runs are the scene
+/// files of [`IMPACT_SCENES`].
+pub const IMPACT: &str = "impact";
+
+macro_rules! impact_scenes {
+    ($($name:literal),* $(,)?) => {
+        &[$(($name, include_str!(concat!("../scenes/impact/", $name, ".toml")))),*]
+    };
+}
+
+/// The scenes of [`Test::Impact`]: (name, scene file text).
+pub const IMPACT_SCENES: &[(&str, &str)] = impact_scenes!(
+    "wedge15-drop-1",
+    "wedge15-drop-3",
+    "wedge15-jet-1",
+    "wedge15-jet-3",
+    "wedge30-drop-1",
+    "wedge30-drop-3",
+    "wedge30-jet-1",
+    "wedge30-jet-3",
+    "wedge45-drop-1",
+    "wedge45-drop-3",
+    "wedge45-jet-1",
+    "wedge45-jet-3",
+    "wedge60-drop-1",
+    "wedge60-drop-3",
+    "wedge60-jet-1",
+    "wedge60-jet-3",
+    "dam-break-triangle",
+);
 
 impl Test {
     /// Its name in `stability.csv`.
@@ -80,6 +119,7 @@ impl Test {
             Test::Disorder => "disorder",
             Test::HighRe => "high_re",
             Test::Tension => "tension",
+            Test::Impact => "impact",
         }
     }
 
@@ -92,16 +132,18 @@ impl Test {
             Test::LongRun => &["taylor-green", "hydrostatic", "rotating-square"],
             Test::HighRe => &["taylor-green", "lid-cavity"],
             Test::Tension => &["rotating-square"],
+            Test::Impact => &[IMPACT],
         }
     }
 
     /// Every test, in report order.
-    pub const ALL: [Test; 5] = [
+    pub const ALL: [Test; 6] = [
         Test::CflSweep,
         Test::LongRun,
         Test::Disorder,
         Test::HighRe,
         Test::Tension,
+        Test::Impact,
     ];
 }
 
@@ -138,7 +180,8 @@ pub struct StressRow {
     pub note: Option<String>,
     /// Solver seconds of the runs behind the row.
     pub wall_s: f64,
-    /// The run folders behind the row.
+    /// The run folders behind the row (none where the variant cannot run the test: the
+    /// note says why).
     pub runs: Vec<PathBuf>,
 }
 
@@ -190,13 +233,18 @@ impl StressPlan {
             Test::CflSweep,
             Test::HighRe,
             Test::Tension,
+            Test::Impact,
             Test::Disorder,
         ] {
             for case in &self.cases {
-                let any = cases::find(case)?;
                 if !test.cases().contains(&case.as_str()) {
                     continue;
                 }
+                if test == Test::Impact {
+                    tasks.extend(impact_tasks(&self.variants, out)?);
+                    continue;
+                }
+                let any = cases::find(case)?;
                 let resolution = self.resolution.unwrap_or_else(|| stress_resolution(case));
                 for variant in &self.variants {
                     tasks.extend(task_of(test, &any, variant, resolution, out)?);
@@ -219,6 +267,50 @@ fn all_test_cases() -> Vec<&'static str> {
     v.sort_unstable();
     v.dedup();
     v
+}
+
+/// The runs of [`Test::Impact`]: every scene of [`IMPACT_SCENES`] (written into
+/// `out/scenes/`, so that the run folders name a file that exists) with every variant.
+fn impact_tasks(variants: &[String], out: &Path) -> Result<Vec<Task>> {
+    let scenes = out.join("scenes");
+    std::fs::create_dir_all(&scenes).with_context(|| format!("creating {}", scenes.display()))?;
+    let mut tasks = Vec::new();
+    for (name, text) in IMPACT_SCENES {
+        let file = scenes.join(format!("{name}.toml"));
+        std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
+        let scene = UserScene::parse(text, &file)?;
+        for variant in variants {
+            if let Some(why) = scene.unsupported(variant) {
+                tasks.push(Task::NotApplicable(StressRow {
+                    case: name.to_string(),
+                    variant: variant.clone(),
+                    test: Test::Impact.name().into(),
+                    parameter: String::new(),
+                    stable: false,
+                    failure_reason: None,
+                    failure_time: None,
+                    metrics: BTreeMap::new(),
+                    note: Some(why.to_string()),
+                    wall_s: 0.0,
+                    runs: Vec::new(),
+                }));
+                continue;
+            }
+            let dir = out
+                .join("runs")
+                .join(Test::Impact.name())
+                .join(format!("{name}-{variant}"));
+            let mut run = planned(name, variant, 0, Vec::new(), None, dir);
+            run.request.resolution = None;
+            run.request.scene = Some(file.clone());
+            tasks.push(Task::Single {
+                test: Test::Impact,
+                parameter: String::new(),
+                run,
+            });
+        }
+    }
+    Ok(tasks)
 }
 
 /// The stress resolution of a case ([`RESOLUTIONS`], else its default).
@@ -245,6 +337,8 @@ pub enum Task {
     },
     /// A CFL sweep.
     Sweep(Sweep),
+    /// A row with no run: the variant cannot run the scene (the row's note says why).
+    NotApplicable(StressRow),
 }
 
 /// A CFL sweep of one variant on one case.
@@ -346,6 +440,7 @@ fn task_of(
                 )
             })
             .collect(),
+        Test::Impact => bail!("the impact test runs scene files, not the case {case}"),
         Test::Tension => {
             let t_end = case_t_end(any, resolution)?;
             vec![single(
@@ -512,6 +607,20 @@ fn single_row(test: Test, parameter: &str, run: &PlannedRun) -> StressRow {
             }
         }
     }
+    if test == Test::Impact {
+        let deviation = crate::report::read_curve(
+            &r.dir.join(crate::history::FILE),
+            "t",
+            "max_density_deviation",
+            crate::report::Rows::All,
+        )
+        .map(|c| c.iter().map(|(_, v)| *v).fold(f64::NAN, f64::max));
+        if let Some(d) = deviation {
+            metrics.insert("max_density_deviation".into(), d);
+        }
+        let share = s.params.get("outflow_share").and_then(|v| v.as_f64());
+        metrics.insert("mass_left_share".into(), share.unwrap_or(0.0));
+    }
     StressRow {
         case: r.case.clone(),
         variant: r.variant.clone(),
@@ -615,6 +724,7 @@ impl Task {
                 run,
             } => single_row(*test, parameter, run),
             Task::Sweep(s) => sweep_row(s),
+            Task::NotApplicable(row) => row.clone(),
         }
     }
 
@@ -627,6 +737,7 @@ impl Task {
                 run,
             } => format!("{} {} {} {parameter}", test.name(), run.case, run.variant),
             Task::Sweep(s) => format!("cfl_sweep {} {}", s.base.case, s.base.variant),
+            Task::NotApplicable(r) => format!("{} {} {}", r.test, r.case, r.variant),
         }
     }
 }
@@ -661,6 +772,7 @@ pub fn run_tasks(tasks: &[Task], jobs: usize, quiet: bool) -> Result<Vec<StressR
                     let row = pool.install(|| task.row());
                     let n = done.fetch_add(1, Ordering::SeqCst) + 1;
                     let state = match &row.failure_reason {
+                        None if row.runs.is_empty() => "not run".to_string(),
                         None => "stable".to_string(),
                         Some(f) => format!("FAILED: {}", f.lines().next().unwrap_or("")),
                     };
@@ -776,6 +888,7 @@ mod tests {
                     * match t {
                         Test::Disorder => DISORDER_LEVELS.len(),
                         Test::HighRe => HIGH_REYNOLDS.len(),
+                        Test::Impact => IMPACT_SCENES.len(),
                         _ => 1,
                     }
             })
@@ -783,14 +896,30 @@ mod tests {
         assert_eq!(tasks.len(), per_variant * n_variants);
         let mut folders: Vec<PathBuf> = tasks
             .iter()
-            .map(|t| match t {
-                Task::Single { run, .. } => run.request.out.clone().unwrap(),
-                Task::Sweep(s) => s.dir.clone(),
+            .filter_map(|t| match t {
+                Task::Single { run, .. } => run.request.out.clone(),
+                Task::Sweep(s) => Some(s.dir.clone()),
+                Task::NotApplicable(_) => None,
             })
             .collect();
         folders.sort();
         folders.dedup();
-        assert_eq!(folders.len(), tasks.len(), "every task has its own folder");
+        // fvpm holds no obstacle: it cannot run the impact scenes.
+        let not_applicable = tasks
+            .iter()
+            .filter(|t| matches!(t, Task::NotApplicable(r) if r.variant == "fvpm"))
+            .count();
+        assert_eq!(not_applicable, IMPACT_SCENES.len());
+        assert_eq!(
+            folders.len() + not_applicable,
+            tasks.len(),
+            "every task with runs has its own folder"
+        );
+        // Every impact scene is a valid scene file.
+        for (name, text) in IMPACT_SCENES {
+            let s = UserScene::parse(text, Path::new(name)).unwrap();
+            assert_eq!(s.info().name, *name);
+        }
     }
 
     #[test]

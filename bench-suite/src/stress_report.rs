@@ -92,7 +92,8 @@ fn short(reason: &str) -> String {
 fn cell(row: &StressRow) -> Cell {
     let unsupported = cases::find(&row.case)
         .ok()
-        .and_then(|c| variants::cannot_run(&c, &row.variant));
+        .and_then(|c| variants::cannot_run(&c, &row.variant))
+        .or_else(|| row.runs.is_empty().then(|| row.note.clone()).flatten());
     if let Some(why) = unsupported {
         return Cell {
             text: format!("n/a ({why})"),
@@ -140,6 +141,11 @@ fn cell(row: &StressRow) -> Cell {
                 m("density_drift").unwrap_or(f64::NAN)
             )
         }
+        "impact" => format!(
+            "density deviation {:.3}, mass left {:.1} %",
+            m("max_density_deviation").unwrap_or(f64::NAN),
+            100.0 * m("mass_left_share").unwrap_or(0.0)
+        ),
         "tension" => match m("void_time") {
             Some(t) if t.is_finite() => format!("void at t = {t:.2}"),
             _ => "no void".into(),

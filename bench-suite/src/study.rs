@@ -306,6 +306,7 @@ pub fn failed_summary(req: &RunRequest, reason: String) -> RunSummary {
             .map(|(k, v)| (k.clone(), v.clone().into()))
             .collect(),
         timings: BTreeMap::new(),
+        warnings: Vec::new(),
     }
 }
 

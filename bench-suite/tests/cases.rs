@@ -130,6 +130,7 @@ fn list_names_every_case_and_variant_and_the_summary_has_the_contract_keys() {
             .collect(),
         params: Default::default(),
         timings: Default::default(),
+        warnings: Vec::new(),
     };
     let v: serde_json::Value = serde_json::to_value(&s).unwrap();
     let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();

@@ -1,5 +1,7 @@
 //! The fluid domain of the FVPM geometry: an axis-aligned box whose axes are each periodic
-//! or closed by two plane walls (the tanks and cavities of the bench cases).
+//! or closed by two plane walls (the tanks and cavities of the bench cases); a face of a
+//! closed axis may be open instead (the scene's outflow side, the top of a tank), where it
+//! neither cuts the supports nor holds the fluid, which leaves there.
 //!
 //! On a periodic axis the box length is the period and displacements take the minimum image
 //! ([`GridSpec::minimum_image`]); on a closed axis the two faces `x_a = min_a` and
@@ -16,6 +18,7 @@ pub struct Domain<const D: usize> {
     min: Vector<D>,
     max: Vector<D>,
     periodic: [bool; D],
+    open: [[bool; 2]; D],
 }
 
 /// One wall face of a [`Domain`]: the plane `x_axis = min_axis` (lower) or `max_axis` (upper).
@@ -57,7 +60,22 @@ impl<const D: usize> Domain<D> {
                 }));
             }
         }
-        Ok(Self { min, max, periodic })
+        Ok(Self {
+            min,
+            max,
+            periodic,
+            open: [[false; 2]; D],
+        })
+    }
+    /// The box with the faces `open[a][k]` (`k` 0 lower, 1 upper) open: no wall there.
+    pub fn with_open(mut self, open: [[bool; 2]; D]) -> Self {
+        self.open = open;
+        self
+    }
+    /// Whether a face is open.
+    #[inline(always)]
+    pub fn is_open(&self, a: usize, upper: bool) -> bool {
+        self.open[a][usize::from(upper)]
     }
     /// Lower corner.
     pub fn min(&self) -> Vector<D> {
@@ -79,11 +97,12 @@ impl<const D: usize> Domain<D> {
     pub fn measure(&self) -> f64 {
         self.length().iter().product()
     }
-    /// The wall faces: two per closed axis, lower before upper, by axis.
+    /// The wall faces: two per closed axis but the open ones, lower before upper, by axis.
     pub fn walls(&self) -> impl Iterator<Item = Wall> + '_ {
         (0..D)
             .filter(|&a| !self.periodic[a])
             .flat_map(|axis| [false, true].map(|upper| Wall { axis, upper }))
+            .filter(|w| !self.is_open(w.axis, w.upper))
     }
     /// The coordinate of a wall face along its axis.
     pub fn wall_position(&self, wall: Wall) -> f64 {
@@ -93,16 +112,21 @@ impl<const D: usize> Domain<D> {
             self.min[wall.axis]
         }
     }
-    /// Whether `x` is inside the closed box on every walled axis (periodic axes impose nothing).
+    /// Whether `x` is inside the box at every wall face (periodic axes and open faces impose
+    /// nothing).
     #[inline(always)]
     pub fn contains(&self, x: &Vector<D>) -> bool {
-        (0..D).all(|a| self.periodic[a] || (x[a] >= self.min[a] && x[a] <= self.max[a]))
+        (0..D).all(|a| self.periodic[a] || self.within(a, x[a]))
     }
-    /// Whether `x` is inside the closed box on every axis, periodic ones included (a centre
-    /// the pair search can place).
+    /// Whether `x` is inside the box on every axis, periodic ones included, open faces
+    /// excepted (a centre the pair search can place).
     #[inline(always)]
     pub fn contains_wrapped(&self, x: &Vector<D>) -> bool {
-        (0..D).all(|a| x[a] >= self.min[a] && x[a] <= self.max[a])
+        (0..D).all(|a| self.within(a, x[a]))
+    }
+    #[inline(always)]
+    fn within(&self, a: usize, x: f64) -> bool {
+        (x >= self.min[a] || self.is_open(a, false)) && (x <= self.max[a] || self.is_open(a, true))
     }
     /// A cell grid over the box that answers neighbour queries of `radius`.
     pub fn grid_spec(&self, radius: f64) -> Result<GridSpec<D>, GeometryError> {

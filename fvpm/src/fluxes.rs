@@ -231,11 +231,12 @@ impl<K: KernelShape, const D: usize> NodePass<'_, K, D> {
         let d = &self.walls.domain;
         let (lo, hi) = (d.min(), d.max());
         for a in (0..D).filter(|&a| !d.periodic()[a]) {
-            let gap = if v0[a] < 0.0 {
-                x[a] - lo[a]
-            } else {
-                hi[a] - x[a]
-            };
+            let upper = !(v0[a] < 0.0);
+            if d.is_open(a, upper) {
+                // The fluid leaves there, particles with it.
+                continue;
+            }
+            let gap = if upper { hi[a] - x[a] } else { x[a] - lo[a] };
             if gap < self.face_slowdown {
                 v0[a] *= (gap / self.face_slowdown).max(0.0);
             }
@@ -278,8 +279,11 @@ impl<K: KernelShape, const D: usize> NodePass<'_, K, D> {
         let support = self.kernel.support();
         let (lo, hi) = (self.walls.domain.min(), self.walls.domain.max());
         let x = f.x[i];
-        for a in (0..D).filter(|&a| !self.walls.domain.periodic()[a]) {
-            if x[a] - lo[a] < support || hi[a] - x[a] < support {
+        let d = &self.walls.domain;
+        for a in (0..D).filter(|&a| !d.periodic()[a]) {
+            if (x[a] - lo[a] < support && !d.is_open(a, false))
+                || (hi[a] - x[a] < support && !d.is_open(a, true))
+            {
                 shift[a] = 0.0;
             }
         }

@@ -333,6 +333,18 @@ impl<K: KernelShape, const D: usize> Method<K, D> for Fvpm<K, D> {
         self.geometry_valid = false;
     }
 
+    fn remove(&mut self, kept: &[u32], _scratch: &mut PermuteScratch<D>) {
+        // Every support radius is the same; nodes and rates are refilled at each
+        // evaluation, the stored state at the first stage, the geometry after this.
+        let n = kept.len();
+        self.radius.truncate(n);
+        self.nodes.truncate(n);
+        self.rates.truncate(n);
+        self.stored = ParticleSet::new();
+        self.x_geometry.clear();
+        self.geometry_valid = false;
+    }
+
     fn started(&mut self, frame: &mut Frame<K, D>) -> Result<(), SolverError> {
         self.start_volumes(frame)
     }

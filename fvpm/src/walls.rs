@@ -8,8 +8,8 @@
 //! non-periodic axis the face is half a spacing beyond the innermost layer whose normal is
 //! that axis (the corner blocks, whose normals are diagonal, are not counted), and its
 //! velocity is the mean velocity of those particles (the moving lid). A side without wall
-//! particles (the open top of a tank) is closed at the scene's domain bound, which the fluid
-//! does not reach.
+//! particles is open where the scene lets the fluid out there (`Physics::outflow`: the top
+//! of a tank), else closed at the scene's domain bound.
 
 use crate::domain::Domain;
 use sph_core::geometry::WALL_NORMAL;
@@ -85,7 +85,8 @@ impl<const D: usize> BoxWalls<D> {
             }
         }
         let domain = Domain::new(min, max, scene.physics.periodic)
-            .map_err(|e| unsupported(e.to_string()))?;
+            .map_err(|e| unsupported(e.to_string()))?
+            .with_open(scene.physics.outflow);
         if let Some(i) = (0..scene.fluid.len()).find(|&i| !domain.contains(&scene.fluid.x[i])) {
             return Err(unsupported(format!(
                 "fluid particle {i} at {:?} lies outside the box of the walls [{:?}, {:?}]",
@@ -104,17 +105,11 @@ impl<const D: usize> BoxWalls<D> {
     }
 
     /// The walled face nearest to `x`: its axis and outward direction (`+1` the upper face,
-    /// `-1` the lower), `None` when every axis is periodic.
+    /// `-1` the lower), `None` when no face is a wall.
     pub fn nearest_face(&self, x: &Vector<D>) -> Option<(usize, f64)> {
         let d = &self.domain;
-        (0..D)
-            .filter(|&a| !d.periodic()[a])
-            .flat_map(|a| {
-                [
-                    (a, -1.0, (x[a] - d.min()[a]).abs()),
-                    (a, 1.0, (d.max()[a] - x[a]).abs()),
-                ]
-            })
+        d.walls()
+            .map(|w| (w.axis, w.sign(), (d.wall_position(w) - x[w.axis]).abs()))
             .min_by(|p, q| p.2.total_cmp(&q.2))
             .map(|(a, sign, _)| (a, sign))
     }

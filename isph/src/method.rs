@@ -252,6 +252,9 @@ impl<K: KernelShape, const D: usize> Method<K, D> for Isph<K, D> {
     /// Nothing is carried between steps: every per-particle array is recomputed.
     fn permute(&mut self, _order: &[u32], _scratch: &mut PermuteScratch<D>) {}
 
+    /// Every per-particle array is sized at each step.
+    fn remove(&mut self, _kept: &[u32], _scratch: &mut PermuteScratch<D>) {}
+
     fn started(&mut self, frame: &mut Frame<K, D>) -> Result<(), SolverError> {
         self.wall_fields(frame);
         if frame.has_walls {

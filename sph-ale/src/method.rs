@@ -224,6 +224,13 @@ impl<K: KernelShape, const D: usize> Method<K, D> for SphAle<K, D> {
         }
     }
 
+    fn remove(&mut self, _kept: &[u32], _scratch: &mut PermuteScratch<D>) {
+        // The rates are evaluated again without the particles that left (nodes and rates
+        // are sized at each evaluation).
+        self.rates_valid = false;
+        self.stored = ParticleSet::new();
+    }
+
     fn started(&mut self, frame: &mut Frame<K, D>) -> Result<(), SolverError> {
         self.wall_normals(frame);
         Ok(())

@@ -26,7 +26,7 @@ use crate::neighbours::{CellList, GridSpec, SkinTracker};
 use crate::options::{OptionSpec, Range};
 use crate::particles::{ParticleSet, PermuteScratch, Vector};
 use crate::scene::{Scene, SceneError};
-use crate::solver::{Fields, OptionMap, Probe, Solver, SolverError, StepInfo, Timings};
+use crate::solver::{Fields, OptionMap, Outflow, Probe, Solver, SolverError, StepInfo, Timings};
 use crate::time::RunClock;
 use std::time::Instant;
 
@@ -180,6 +180,10 @@ pub struct Frame<K: KernelShape, const D: usize> {
     pub c0: f64,
     /// Initial particle spacing.
     pub dx: f64,
+    /// The sides the fluid may leave through ([`Physics::outflow`](crate::scene::Physics)).
+    pub outflow_sides: [[bool; 2]; D],
+    /// The fluid removed there so far.
+    pub outflow: Outflow,
     skin: SkinTracker<D>,
     index_current: bool,
 }
@@ -236,6 +240,8 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
             rho0: scene.rho0,
             c0: scene.c0,
             dx: scene.dx,
+            outflow_sides: scene.physics.outflow,
+            outflow: Outflow::default(),
             index_current: false,
         };
         frame.check_wall_thickness(&scene.name)?;
@@ -295,6 +301,43 @@ impl<K: KernelShape, const D: usize> Frame<K, D> {
         }
         self.index_current = true;
         self.timings.add("neighbours", t0.elapsed().as_secs_f64());
+    }
+
+    /// Removes the fluid particles that have passed an outflow side of the domain and
+    /// counts them in [`outflow`](Self::outflow); returns the order of the particles kept
+    /// (new particle `i` is old `kept[i]`, in their previous order), or `None` when none
+    /// left. The fluid index is then stale: the caller carries the method's arrays along
+    /// with `kept` and refreshes the index. Scans nothing in a scene without outflow sides.
+    pub fn remove_outflow(&mut self) -> Option<Vec<u32>> {
+        use rayon::prelude::*;
+        if !self.outflow_sides.iter().flatten().any(|&o| o) {
+            return None;
+        }
+        let (lo, hi, open) = (
+            self.bounds.domain_min,
+            self.bounds.domain_max,
+            self.outflow_sides,
+        );
+        let gone = |x: &Vector<D>| {
+            (0..D).any(|a| (open[a][0] && x[a] < lo[a]) || (open[a][1] && x[a] > hi[a]))
+        };
+        let x = &self.fluid.x;
+        if !x.par_iter().with_min_len(4096).any(gone) {
+            return None;
+        }
+        let (kept, left): (Vec<u32>, Vec<u32>) =
+            (0..x.len() as u32).partition(|&i| !gone(&x[i as usize]));
+        let t = self.clock.time;
+        let o = &mut self.outflow;
+        o.particles += left.len() as u64;
+        o.mass += left.iter().map(|&i| self.fluid.m[i as usize]).sum::<f64>();
+        if o.first_time.is_nan() {
+            o.first_time = t;
+        }
+        o.last_time = t;
+        self.fluid.permute(&kept, &mut self.scratch);
+        self.invalidate_index();
+        Some(kept)
     }
 
     /// How a step moves the fluid positions ([`PositionUpdate`]): from the current positions
@@ -484,6 +527,11 @@ pub trait Method<K: KernelShape, const D: usize>: Send + Sized {
     /// Reorders the method's per-particle arrays like the fluid (new `i` is old `order[i]`).
     fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch<D>);
 
+    /// Drops the per-particle state of the particles that left through an outflow side
+    /// ([`Frame::remove_outflow`]): the new particle `i` is the old `kept[i]`. Between
+    /// steps; the frame re-indexes the fluid next.
+    fn remove(&mut self, kept: &[u32], scratch: &mut PermuteScratch<D>);
+
     /// Called once after the frame has indexed the fluid for the first time.
     fn started(&mut self, _frame: &mut Frame<K, D>) -> Result<(), SolverError> {
         Ok(())
@@ -605,6 +653,11 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
                 frame.refresh_neighbours(|order, scratch| method.permute(order, scratch));
             }
         }
+        if let Some(kept) = frame.remove_outflow() {
+            let method = &mut self.method;
+            method.remove(&kept, &mut frame.scratch);
+            frame.refresh_neighbours(|order, scratch| method.permute(order, scratch));
+        }
         let (fluid, time, bounds) = (&frame.fluid, frame.clock.time, &frame.bounds);
         let t0 = Instant::now();
         let checked = check_state(fluid, time, bounds);
@@ -663,6 +716,7 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
             values: f.clock.checkpoint_values(),
             arrays: vec![],
         };
+        cp.values.extend(f.outflow.checkpoint_values());
         self.method.checkpoint(&mut cp);
         let built = f.skin.positions();
         if !built.is_empty() {
@@ -685,6 +739,7 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
         frame.fluid = cp.fluid.clone();
         frame.walls = cp.walls.clone();
         frame.clock.restore(cp);
+        frame.outflow = Outflow::restore(cp);
         frame.skin = SkinTracker::new(frame.skin.skin());
         // With a skin, the list is rebuilt from the positions of its last build, which the
         // checkpoint keeps: the resumed run then re-indexes at the same steps as an
@@ -727,6 +782,10 @@ impl<K: KernelShape, M: Method<K, D> + FromOptions<K, D>, const D: usize> Solver
 
     fn wall_pressure(&self, x: &Vector<D>) -> Option<f64> {
         self.method.wall_pressure(&self.frame, x)
+    }
+
+    fn outflow(&self) -> Outflow {
+        self.frame.outflow
     }
 }
 
@@ -790,6 +849,8 @@ mod tests {
         }
 
         fn permute(&mut self, _order: &[u32], _scratch: &mut PermuteScratch<D>) {}
+
+        fn remove(&mut self, _kept: &[u32], _scratch: &mut PermuteScratch<D>) {}
     }
 
     impl<K: KernelShape, const D: usize> FromOptions<K, D> for FreeStreaming {
@@ -883,6 +944,63 @@ mod tests {
             match s.step() {
                 Ok(_) => continue,
                 Err(e) => break e.to_string(),
+            }
+        };
+        assert!(
+            err.contains("(id 3)") && err.contains("left the domain"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn fluid_past_an_outflow_side_is_removed_and_counted_and_the_run_goes_on() {
+        let mut scene = hydrostatic_tank(8, 0.5, 0.5);
+        scene.physics.outflow[1][1] = true;
+        scene.fluid.v[3] = Vector::<2>::new(0.0, 40.0);
+        scene.fluid.v[5] = Vector::<2>::new(0.0, 30.0);
+        scene.u_ref = 50.0;
+        let top = scene.domain_max[1];
+        let n = scene.fluid.len();
+        let mass = scene.fluid.m[3] + scene.fluid.m[5];
+        let mut s = Streaming::new(&scene, &mut OptionMap::default()).unwrap();
+        s.set_end_time(0.1);
+        let mut halfway = None;
+        while s.time() < 0.1 {
+            s.step().unwrap();
+            if s.outflow().particles == 1 && halfway.is_none() {
+                halfway = Some(s.checkpoint());
+            }
+        }
+        let o = s.outflow();
+        assert_eq!(o.particles, 2);
+        assert_eq!(o.mass, mass);
+        // id 3 at 40 m/s from lower than id 5 at 30 m/s: both cross the top within 0.1 s.
+        let (y3, y5) = (scene.fluid.x[3][1], scene.fluid.x[5][1]);
+        let (t3, t5) = ((top - y3) / 40.0, (top - y5) / 30.0);
+        assert!(
+            o.first_time >= t3.min(t5) && o.last_time >= t3.max(t5),
+            "{o:?}"
+        );
+        let f = s.fields().fluid;
+        assert_eq!(f.len(), n - 2);
+        assert!(f.is_consistent() && !f.id.contains(&3) && !f.id.contains(&5));
+        // The count resumes from a checkpoint, and the resumed run ends the same.
+        let mut b = Streaming::new(&scene, &mut OptionMap::default()).unwrap();
+        b.set_end_time(0.1);
+        b.restore(&halfway.expect("one particle left before the other"))
+            .unwrap();
+        assert_eq!(b.outflow().particles, 1);
+        while b.time() < 0.1 {
+            b.step().unwrap();
+        }
+        assert_eq!(b.outflow(), o);
+        assert_eq!(b.fields().fluid, s.fields().fluid);
+        // Through the floor, which is a wall, it is still a blow-up.
+        scene.fluid.v[3] = Vector::<2>::new(0.0, -40.0);
+        let mut s = Streaming::new(&scene, &mut OptionMap::default()).unwrap();
+        let err = loop {
+            if let Err(e) = s.step() {
+                break e.to_string();
             }
         };
         assert!(

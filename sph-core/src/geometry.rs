@@ -202,6 +202,14 @@ impl<const D: usize> OpenTank<D> {
             domain_max,
         }
     }
+
+    /// Its open top, as a scene's [`Physics::outflow`](crate::scene::Physics): a splash that
+    /// rises over the walls leaves there.
+    pub fn outflow() -> [[bool; 2]; D] {
+        let mut open = [[false; 2]; D];
+        open[D - 1][1] = true;
+        open
+    }
 }
 
 /// Adds to `walls` the wall particles of a solid box `[lo, hi]` standing in the fluid (an

@@ -134,9 +134,11 @@ impl<const D: usize> ParticleSet<D> {
     }
 
     /// Reorders every field so that the new particle `i` is the old particle `perm[i]`.
+    /// `perm` may be shorter than the set: the particles it does not list are dropped (the
+    /// fluid that left the domain, [`crate::frame::Frame::remove_outflow`]).
     /// `scratch` is reused between calls so that a reordering allocates nothing once warm.
     pub fn permute(&mut self, perm: &[u32], scratch: &mut PermuteScratch<D>) {
-        assert_eq!(perm.len(), self.len(), "permutation length");
+        assert!(perm.len() <= self.len(), "permutation longer than the set");
         fn apply<T: Copy + Send + Sync>(field: &mut Vec<T>, perm: &[u32], tmp: &mut Vec<T>) {
             use rayon::prelude::*;
             tmp.clear();
@@ -175,7 +177,8 @@ pub struct PermuteScratch<const D: usize> {
     pub ids: Vec<u32>,
 }
 
-/// Reorders a solver-owned field the same way as [`ParticleSet::permute`].
+/// Reorders a solver-owned field the same way as [`ParticleSet::permute`] (a shorter `perm`
+/// drops the particles it does not list).
 pub fn permute_field<T: Copy>(field: &mut Vec<T>, perm: &[u32], tmp: &mut Vec<T>) {
     tmp.clear();
     tmp.extend(perm.iter().map(|&k| field[k as usize]));

@@ -23,6 +23,11 @@ pub struct Physics<const D: usize> {
     pub body_force: Option<Vector<D>>,
     /// The equation of state of the fluid (weakly compressible methods; default Tait).
     pub eos: crate::eos::EosKind,
+    /// The sides of the domain box the fluid may leave through, `[axis][0 low, 1 high]`:
+    /// sides with no wall, where a splash leaving is physics. A particle past such a side is
+    /// removed and counted (`Solver::outflow`); past any other non-periodic side it is a
+    /// blow-up (it went through a wall).
+    pub outflow: [[bool; 2]; D],
 }
 
 impl<const D: usize> Default for Physics<D> {
@@ -36,6 +41,7 @@ impl<const D: usize> Default for Physics<D> {
             periodic: [false; D],
             body_force: None,
             eos: crate::eos::EosKind::Tait,
+            outflow: [[false; 2]; D],
         }
     }
 }
@@ -151,6 +157,11 @@ impl<const D: usize> Scene<D> {
         for a in 0..D {
             if !(self.domain_max[a] > self.domain_min[a]) {
                 return Err(bad(format!("empty domain on axis {a}")));
+            }
+            if self.physics.periodic[a] && self.physics.outflow[a].iter().any(|&o| o) {
+                return Err(bad(format!(
+                    "axis {a} is periodic: the fluid cannot flow out through its sides"
+                )));
             }
         }
         for (kind, set) in [("fluid", &self.fluid), ("wall", &self.walls)] {

@@ -94,6 +94,67 @@ impl Timings {
     }
 }
 
+/// The fluid that has left through the outflow sides of the domain
+/// ([`crate::scene::Physics::outflow`]) since the start of the run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outflow {
+    /// Particles removed.
+    pub particles: u64,
+    /// Their mass.
+    pub mass: f64,
+    /// When the first one left (NaN while none has).
+    pub first_time: f64,
+    /// When the last one left (NaN while none has).
+    pub last_time: f64,
+}
+
+impl Default for Outflow {
+    fn default() -> Self {
+        Self {
+            particles: 0,
+            mass: 0.0,
+            first_time: f64::NAN,
+            last_time: f64::NAN,
+        }
+    }
+}
+
+impl Outflow {
+    /// The names of its values in a checkpoint.
+    const KEYS: [&'static str; 4] = [
+        "outflow_particles",
+        "outflow_mass",
+        "outflow_first_time",
+        "outflow_last_time",
+    ];
+
+    /// Its values for a checkpoint.
+    pub fn checkpoint_values(&self) -> Vec<(String, f64)> {
+        let v = [
+            self.particles as f64,
+            self.mass,
+            self.first_time,
+            self.last_time,
+        ];
+        Self::KEYS
+            .iter()
+            .zip(v)
+            .map(|(k, v)| (k.to_string(), v))
+            .collect()
+    }
+
+    /// Takes it back from a checkpoint (none left where the checkpoint has no record).
+    pub fn restore<const D: usize>(cp: &crate::io::Checkpoint<D>) -> Self {
+        let get = |k: &str, none: f64| cp.value(k).unwrap_or(none);
+        Self {
+            particles: get(Self::KEYS[0], 0.0) as u64,
+            mass: get(Self::KEYS[1], 0.0),
+            first_time: get(Self::KEYS[2], f64::NAN),
+            last_time: get(Self::KEYS[3], f64::NAN),
+        }
+    }
+}
+
 /// Borrowed views of a solver's particles, for output and metrics.
 #[derive(Clone, Copy, Debug)]
 pub struct Fields<'a, const D: usize> {
@@ -141,6 +202,10 @@ pub trait Solver<const D: usize> {
     /// The pressure a transducer at `x` on a wall face reads ([`crate::sensors`]); `None`
     /// while it is dry.
     fn wall_pressure(&self, x: &crate::particles::Vector<D>) -> Option<f64>;
+    /// The fluid removed at the outflow sides so far (none for a scene without any).
+    fn outflow(&self) -> Outflow {
+        Outflow::default()
+    }
 }
 
 /// Interpolated fluid values at a point.

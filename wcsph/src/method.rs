@@ -175,6 +175,19 @@ impl<K: KernelShape, const D: usize> Method<K, D> for Wcsph<K, D> {
         permute_field(&mut self.rates, order, &mut self.rates_tmp);
     }
 
+    fn remove(&mut self, kept: &[u32], _scratch: &mut PermuteScratch<D>) {
+        // The rates are evaluated again without the particles that left (their shifts
+        // travel along: the transport-velocity A term reads the previous ones); the geometry
+        // and the pair state are recomputed before they are read.
+        let n = kept.len();
+        permute_field(&mut self.rates, kept, &mut self.rates_tmp);
+        self.rates_valid = false;
+        self.stored = ParticleSet::new();
+        self.geometry.truncate(n);
+        self.pair.truncate(n);
+        self.summed_rho.truncate(n);
+    }
+
     fn checkpoint(&self, cp: &mut Checkpoint<D>) {
         let n = self.rates.len();
         let mut a = Vec::with_capacity(n * D);

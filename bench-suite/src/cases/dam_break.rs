@@ -315,6 +315,7 @@ impl Case<2> for DamBreak {
                 },
                 walls: true,
                 free_surface: true,
+                outflow: super::OpenTank::<2>::outflow(),
                 ..Default::default()
             },
             fluid,

@@ -378,6 +378,7 @@ pub fn gravity_tank_scene<const D: usize>(
             walls: true,
             wall_slip,
             free_surface: true,
+            outflow: OpenTank::<D>::outflow(),
             ..Default::default()
         },
         fluid,

@@ -855,6 +855,7 @@ impl Case<2> for UserScene {
         let c0 =
             f.c0.unwrap_or(f.c0_factor.unwrap_or(DEFAULT_C0_FACTOR) * u_ref);
         let fills = fluid.len() == lattice_box(lo, hi, f.dx).len();
+        let periodic = f.domain.periodic.unwrap_or([false, false]);
         let scene = Scene {
             name: self.info.name.to_string(),
             domain_min,
@@ -870,7 +871,10 @@ impl Case<2> for UserScene {
                 walls: has_walls,
                 wall_slip: self.slip,
                 free_surface: f.free_surface.unwrap_or(!fills),
-                periodic: f.domain.periodic.unwrap_or([false, false]),
+                periodic,
+                // A side with no wall on an axis that is not periodic is open: what leaves
+                // there is removed and counted.
+                outflow: [0, 1].map(|a| [0, 1].map(|k| !self.sides[a][k] && !periodic[a])),
                 ..Default::default()
             },
             fluid,
