@@ -93,8 +93,8 @@ pub struct SceneArgs {
     /// Check a scene file and say what it holds, without running it.
     #[arg(long, value_name = "FILE.toml")]
     pub check: Option<PathBuf>,
-    /// Print a built-in case as a scene file (dam-break, hydrostatic, lid-cavity); running
-    /// it gives the case's run.
+    /// Print a built-in case as a scene file (dam-break, dam-break-impact, hydrostatic,
+    /// lid-cavity, dam-break-3d); running it gives the case's run.
     #[arg(long, value_name = "CASE")]
     pub from_case: Option<String>,
     /// The resolution of `--from-case` (default: the case's).
@@ -363,37 +363,36 @@ fn tally(records: &[study::RunRecord]) -> String {
     )
 }
 
-/// `bench-suite scene`: the example, or the check of a file.
+/// `bench-suite scene`: the example, a built-in case as a scene file, or the check of a file.
 fn scene_command(a: &SceneArgs) -> Result<ExitCode> {
-    use crate::cases::user_scene::{UserScene, EXAMPLE};
-    use crate::cases::Case;
+    use crate::cases::user_scene::{SceneFile, UserScene, EXAMPLE};
+    use crate::cases::{AnyCase, Case};
     if a.example {
         print!("{EXAMPLE}");
         return Ok(ExitCode::SUCCESS);
     }
     if let Some(name) = &a.from_case {
         let case = crate::cases::find(name)?;
-        let crate::cases::AnyCase::Two(c) = case else {
-            anyhow::bail!("'{name}' is {}D: scene files are 2D", case.dim());
-        };
-        let info = c.info();
+        let info = case.info();
         let params = crate::params::Params::new(info.name, info.params, &parse_pairs(&a.set)?)?;
         let n = a.resolution.unwrap_or(info.default_resolution);
-        let text = c.scene_file(&params, n).ok_or_else(|| {
+        let file = |case: AnyCase, params: &crate::params::Params, n: usize| match case {
+            AnyCase::One(_) => None,
+            AnyCase::Two(c) => c.scene_file(params, n),
+            AnyCase::Three(c) => c.scene_file(params, n),
+        };
+        let text = file(case, &params, n).ok_or_else(|| {
             anyhow::anyhow!(
                 "'{name}' cannot be written as a scene file (its initial state is not boxes of \
-                 fluid at rest or a lattice jitter is set); these can: {}",
+                 fluid at rest, a lattice jitter is set, or it is 1D); these can: {}",
                 crate::cases::CASES
                     .iter()
-                    .filter_map(|c| match c {
-                        crate::cases::AnyCase::Two(c) => {
-                            let p = crate::params::Params::new(c.info().name, c.info().params, &[])
-                                .ok()?;
-                            c.scene_file(&p, c.info().default_resolution)
-                                .map(|_| c.info().name)
-                        }
-                        crate::cases::AnyCase::One(_) | crate::cases::AnyCase::Three(_) => None,
+                    .filter(|c| {
+                        crate::params::Params::new(c.info().name, c.info().params, &[])
+                            // The smallest resolution: a check, not a build of the case.
+                            .is_ok_and(|p| file(**c, &p, 4).is_some())
                     })
+                    .map(|c| c.info().name)
                     .collect::<Vec<_>>()
                     .join(", ")
             )
@@ -404,27 +403,37 @@ fn scene_command(a: &SceneArgs) -> Result<ExitCode> {
     let Some(path) = &a.check else {
         anyhow::bail!("bench-suite scene: give --example, --check FILE.toml or --from-case CASE");
     };
-    let scene = UserScene::load(path)?;
-    let params = crate::params::Params::new(scene.info().name, &[], &[])?;
-    let s = scene.setup(&params, 1)?.scene;
-    s.validate()?;
-    println!(
-        "{}: scene '{}': {} fluid and {} wall particles, dx {}, t_end {}, c0 {:.4}, u_ref {:.4}; \
-         gravity {}, viscosity {}, walls {}, free surface {}, periodic {:?}",
-        path.display(),
-        s.name,
-        s.fluid.len(),
-        s.walls.len(),
-        s.dx,
-        s.t_end,
-        s.c0,
-        s.u_ref,
-        s.physics.gravity.is_some(),
-        s.physics.viscosity.unwrap_or(0.0),
-        s.physics.walls,
-        s.physics.free_surface,
-        s.physics.periodic
-    );
+    fn describe<const D: usize>(scene: &UserScene<D>, path: &std::path::Path) -> Result<()> {
+        let params = crate::params::Params::new(scene.info().name, &[], &[])?;
+        let setup = scene.setup(&params, 1)?;
+        let s = &setup.scene;
+        s.validate()?;
+        println!(
+            "{}: {D}D scene '{}': {} fluid and {} wall particles, dx {}, t_end {}, c0 {:.4}, u_ref {:.4}; \
+             gravity {}, viscosity {}, walls {}, free surface {}, periodic {:?}",
+            path.display(),
+            s.name,
+            s.fluid.len(),
+            s.walls.len(),
+            s.dx,
+            s.t_end,
+            s.c0,
+            s.u_ref,
+            s.physics.gravity.is_some(),
+            s.physics.viscosity.unwrap_or(0.0),
+            s.physics.walls,
+            s.physics.free_surface,
+            s.physics.periodic
+        );
+        if let Some(source) = setup.derived.get("u_ref_source").and_then(|v| v.as_str()) {
+            println!("{source}");
+        }
+        Ok(())
+    }
+    match SceneFile::load(path)? {
+        SceneFile::Two(scene) => describe(&scene, path)?,
+        SceneFile::Three(scene) => describe(&scene, path)?,
+    }
     Ok(ExitCode::SUCCESS)
 }
 

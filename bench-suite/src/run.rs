@@ -5,7 +5,7 @@
 //! the curves, `final.vtp` and `final.csv` (or `last_good.vtp` and `last_good.ckpt` after a blow-up) into
 //! the output folder. [`run`] is what `bench-suite run` calls and what a study calls per run.
 
-use crate::cases::user_scene::UserScene;
+use crate::cases::user_scene::{SceneFile, UserScene};
 use crate::cases::{self, json, AnyCase, Case, CaseInfo, Outcome};
 use crate::history::History;
 use crate::params::Params;
@@ -175,24 +175,10 @@ pub fn out_dir(req: &RunRequest, resolution: usize) -> PathBuf {
 pub fn run(req: &RunRequest) -> Result<RunOutput> {
     variants::require_implemented(&req.variant)?;
     if let Some(path) = &req.scene {
-        let scene: &'static UserScene = Box::leak(Box::new(UserScene::load(path)?));
-        if let Some(why) = scene.unsupported(&req.variant) {
-            anyhow::bail!(
-                "{} cannot run the scene {}: {why}",
-                req.variant,
-                path.display()
-            );
-        }
-        let mut req = req.clone();
-        req.case = scene.info().name.to_string();
-        req.output_every = req.output_every.or(scene.output_every());
-        ensure!(
-            req.resolution.is_none(),
-            "--resolution does not apply to a scene file: its dx sets the resolution"
-        );
-        return run_with(scene, &req, &|s, options| {
-            variants::new_solver::<2>(&req.variant, s, options)
-        });
+        return match SceneFile::load(path)? {
+            SceneFile::Two(scene) => run_scene(scene, req),
+            SceneFile::Three(scene) => run_scene(scene, req),
+        };
     }
     let case = cases::find(&req.case)?;
     if let Some(why) = case.unsupported(&req.variant) {
@@ -209,6 +195,29 @@ pub fn run(req: &RunRequest) -> Result<RunOutput> {
             variants::new_solver::<3>(&req.variant, scene, options)
         }),
     }
+}
+
+/// Runs a user's scene file of `D` dimensions (`--scene`).
+fn run_scene<const D: usize>(scene: UserScene<D>, req: &RunRequest) -> Result<RunOutput> {
+    let path = scene.path.clone();
+    let scene: &'static UserScene<D> = Box::leak(Box::new(scene));
+    if let Some(why) = scene.unsupported(&req.variant) {
+        anyhow::bail!(
+            "{} cannot run the scene {}: {why}",
+            req.variant,
+            path.display()
+        );
+    }
+    let mut req = req.clone();
+    req.case = scene.info().name.to_string();
+    req.output_every = req.output_every.or(scene.output_every());
+    ensure!(
+        req.resolution.is_none(),
+        "--resolution does not apply to a scene file: its dx sets the resolution"
+    );
+    run_with(scene, &req, &|s, options| {
+        variants::new_solver::<D>(&req.variant, s, options)
+    })
 }
 
 /// Builds a solver for a scene with the options of a run.

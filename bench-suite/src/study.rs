@@ -181,7 +181,7 @@ impl Study {
         }
         for c in &s.cases {
             if let Some(file) = &c.scene {
-                crate::cases::user_scene::UserScene::load(file)
+                crate::cases::user_scene::SceneFile::load(file)
                     .with_context(|| format!("study '{}': case '{}'", s.name, c.name))?;
                 if !c.resolutions.is_empty() || !c.set.is_empty() {
                     bail!(

@@ -59,7 +59,8 @@ fn apply(lines: &mut Vec<String>, m: &Mutation) {
 
 /// Parses, builds and takes a few steps with every variant; any error is fine.
 fn exercise(text: &str) -> Result<(), String> {
-    let scene = UserScene::parse(text, Path::new("mutated.toml")).map_err(|e| format!("{e:#}"))?;
+    let scene =
+        UserScene::<2>::parse(text, Path::new("mutated.toml")).map_err(|e| format!("{e:#}"))?;
     let params = Params::new(scene.info().name, &[], &[]).map_err(|e| e.to_string())?;
     let setup = scene.setup(&params, 1).map_err(|e| format!("{e:#}"))?;
     setup.scene.validate().map_err(|e| e.to_string())?;

@@ -1,5 +1,5 @@
-//! Built-in cases exported as scene files build the same scene, bit for bit, and a run of
-//! the exported file ends where the built-in run ends.
+//! Built-in cases exported as scene files (2D and 3D) build the same scene, bit for bit, and
+//! a run of the exported file ends where the built-in run ends, its sensor series equal.
 
 use bench_suite::cases::user_scene::UserScene;
 use bench_suite::cases::{self, AnyCase, Case};
@@ -38,7 +38,7 @@ fn exported_cases_build_the_built_in_scene_exactly() {
         };
         let (params, text) = exported(case, &set, n);
         let built = c.setup(&params, n).unwrap().scene;
-        let user = UserScene::parse(&text, Path::new("exported.toml")).unwrap();
+        let user = UserScene::<2>::parse(&text, Path::new("exported.toml")).unwrap();
         let none = Params::new(user.info().name, &[], &[]).unwrap();
         let from_file = user.setup(&none, 1).unwrap().scene;
         let what = format!("{case} {set:?}");
@@ -62,6 +62,27 @@ fn exported_cases_build_the_built_in_scene_exactly() {
         assert_eq!(from_file.domain_min, built.domain_min, "{what}");
         assert_eq!(from_file.domain_max, built.domain_max, "{what}");
     }
+    // In 3D too (the export checks it as well).
+    let AnyCase::Three(c) = cases::find("dam-break-3d").unwrap() else {
+        unreachable!()
+    };
+    let params = Params::new(c.info().name, c.info().params, &[]).unwrap();
+    let text = c.scene_file(&params, 6).expect("exportable").unwrap();
+    let built = c.setup(&params, 6).unwrap().scene;
+    let user = UserScene::<3>::parse(&text, Path::new("exported.toml")).unwrap();
+    let none = Params::new(user.info().name, &[], &[]).unwrap();
+    let from_file = user.setup(&none, 1).unwrap().scene;
+    assert_eq!(from_file.fluid, built.fluid, "dam-break-3d: fluid");
+    assert_eq!(from_file.walls, built.walls, "dam-break-3d: walls");
+    assert_eq!(from_file.physics, built.physics, "dam-break-3d: physics");
+    assert_eq!(
+        (from_file.c0.to_bits(), from_file.u_ref.to_bits()),
+        (built.c0.to_bits(), built.u_ref.to_bits())
+    );
+    assert_eq!(
+        (from_file.domain_min, from_file.domain_max),
+        (built.domain_min, built.domain_max)
+    );
     // A jittered lattice is not a scene file.
     let AnyCase::Two(c) = cases::find("hydrostatic").unwrap() else {
         unreachable!()
@@ -137,5 +158,68 @@ fn a_study_runs_a_user_scene_beside_a_case_and_recommends_by_speed_without_a_ref
     let bad = toml.replace("scene = ", "resolutions = [4]\nscene = ");
     let e = format!("{:#}", Study::parse(&bad).unwrap_err());
     assert!(e.contains("is a scene file"), "{e}");
+    std::fs::remove_dir_all(dir).unwrap();
+}
+
+#[test]
+fn the_exported_dam_break_3d_runs_to_the_built_in_result_bit_for_bit() {
+    let dir = scratch("db3d");
+    let AnyCase::Three(c) = cases::find("dam-break-3d").unwrap() else {
+        unreachable!()
+    };
+    let n = 10;
+    let params = Params::new(c.info().name, c.info().params, &[]).unwrap();
+    let text = c.scene_file(&params, n).expect("exportable").unwrap();
+    for key in [
+        "dim = 3",
+        "lattice = \"block\"",
+        "[[obstacle]]",
+        "name = \"P8\"",
+        "name = \"h_x2638\"",
+    ] {
+        assert!(text.contains(key), "{key}");
+    }
+    let file = dir.join("dam-break-3d.toml");
+    std::fs::write(&file, &text).unwrap();
+    // Past the first impact on the box's front face (P1 wets at t = 0.38 s at N = 10).
+    let common = RunRequest {
+        variant: "wcsph".into(),
+        t_end: Some(0.4),
+        ..Default::default()
+    };
+    let built = run::run(&RunRequest {
+        case: "dam-break-3d".into(),
+        resolution: Some(n),
+        out: Some(dir.join("built")),
+        ..common.clone()
+    })
+    .unwrap();
+    let user = run::run(&RunRequest {
+        scene: Some(file),
+        out: Some(dir.join("user")),
+        ..common
+    })
+    .unwrap();
+    assert!(built.summary.stable && user.summary.stable);
+    assert_eq!(built.summary.steps, user.summary.steps);
+    let read = |o: &run::RunOutput, f: &str| std::fs::read_to_string(o.out_dir.join(f)).unwrap();
+    assert!(
+        read(&built, "final.csv") == read(&user, "final.csv"),
+        "final states differ"
+    );
+    // The case's P1 ... P8 and gauges, and the file's sensors and gauges of the same names.
+    let pressure = read(&built, "pressure.csv");
+    assert_eq!(pressure, read(&user, "wall_pressure.csv"));
+    assert_eq!(read(&built, "heights.csv"), read(&user, "heights.csv"));
+    let wet = pressure
+        .lines()
+        .skip(1)
+        .filter(|l| {
+            l.split(',')
+                .nth(1)
+                .is_some_and(|p1| p1.parse::<f64>().unwrap() > 0.0)
+        })
+        .count();
+    assert!(wet > 0, "the series reach the impact on P1");
     std::fs::remove_dir_all(dir).unwrap();
 }

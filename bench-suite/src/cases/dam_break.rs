@@ -18,7 +18,7 @@
 //! metrics still compare with them, there being no other table in `data/`: they then measure the
 //! distance from the n^2 = 2 front, not an error.
 
-use super::user_scene::{derived, export_case, BoxLayout};
+use super::user_scene::{derived, export_case, ExportBlock, SceneLayout};
 use super::{
     jitter, json_values, open_tank, pack_rows, perturb, surface_level, unpack_rows, Case, CaseInfo,
     Curve, Observer, ObserverState, Outcome, Setup, PERTURB_PARAM,
@@ -249,18 +249,15 @@ pub fn front_position(x: &[Vector<2>], dx: f64, grid: &mut CellList<2>) -> f64 {
 impl Case<2> for DamBreak {
     fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
         export_case(self, params, resolution, |setup| {
-            Ok(BoxLayout {
-                min: [0.0, 0.0],
-                max: [derived(setup, "tank_length")?, derived(setup, "wall_top")?],
-                sides: vec!["left", "right", "bottom"],
-                lid: None,
-                fluid: (
-                    [0.0, 0.0],
-                    [A, derived(setup, "column_height")?],
-                    [0.0, 0.0],
-                    None,
+            Ok(SceneLayout::walled_box(
+                Vector::zeros(),
+                Vector::<2>::new(derived(setup, "tank_length")?, derived(setup, "wall_top")?),
+                vec!["left", "right", "bottom"],
+                ExportBlock::hydrostatic(
+                    Vector::zeros(),
+                    Vector::<2>::new(A, derived(setup, "column_height")?),
                 ),
-            })
+            ))
         })
     }
 

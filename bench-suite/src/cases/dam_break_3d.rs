@@ -9,6 +9,7 @@
 //! x = 0.825 m), the sensors sit on the rounded faces at the stated heights and the gauges at
 //! the stated x, all at y = 0.5 m.
 
+use super::user_scene::{export_case, ExportBlock, SceneLayout};
 use super::{
     gravity_tank_scene, json_values, wall_layers, Case, CaseInfo, Curve, Observer, Outcome, Setup,
 };
@@ -43,6 +44,10 @@ pub const FRONT_SENSORS_Z: [f64; 4] = [0.021, 0.061, 0.101, 0.141];
 pub const TOP_SENSORS_X: [f64; 4] = [0.8035, 0.7635, 0.7235, 0.6835];
 /// The height gauges (m).
 pub const GAUGES_X: [f64; 4] = [0.496, 0.992, 1.488, 2.638];
+/// The sensors' names (the columns of `pressure.csv`).
+pub const SENSOR_NAMES: [&str; 8] = ["P1", "P2", "P3", "P4", "P5", "P6", "P7", "P8"];
+/// The gauges' names (the columns of `heights.csv`).
+pub const GAUGE_NAMES: [&str; 4] = ["h_x0496", "h_x0992", "h_x1488", "h_x2638"];
 /// End time (s).
 pub const T_END: f64 = 6.0;
 /// The front has reached P1 when its pressure first exceeds this share of `rho0 g DEPTH`.
@@ -152,16 +157,24 @@ pub fn spheric_metrics(
     out
 }
 
-impl Case<3> for DamBreak3d {
-    fn info(&self) -> &'static CaseInfo {
-        &INFO
-    }
+/// The case's geometry at one resolution, laid on the fluid's lattice (the module doc).
+struct Geometry {
+    /// The spacing.
+    dx: f64,
+    /// The tank, rounded to whole cells.
+    size: Vector<3>,
+    /// The box the walls enclose: the tank, its walls [`HEADROOM`] times as high.
+    walled: Vector<3>,
+    /// The water column, lower and upper corners.
+    column: (Vector<3>, Vector<3>),
+    /// The box obstacle, lower and upper corners.
+    obstacle: (Vector<3>, Vector<3>),
+    /// The wall pressure sensors P1 ... P8 on the rounded box.
+    sensors: Vec<Vector<3>>,
+}
 
-    fn unsupported(&self, variant: &str) -> Option<&'static str> {
-        (variant == "fvpm").then_some(FVPM_UNSUPPORTED)
-    }
-
-    fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<3>> {
+impl Geometry {
+    fn at(resolution: usize) -> Result<Self> {
         anyhow::ensure!(
             resolution >= 4,
             "dam-break-3d needs a resolution of at least 4 (the box one cell thick), got {resolution}"
@@ -175,6 +188,74 @@ impl Case<3> for DamBreak3d {
         let (lo, hi) = (v3(OBSTACLE.0), v3(OBSTACLE.1));
         let column_lo = Vector::<3>::new(size[0] - on_lattice(TANK[0] - COLUMN_START), 0.0, 0.0);
         let column_hi = Vector::<3>::new(size[0], size[1], DEPTH);
+        let mut sensors = Vec::with_capacity(8);
+        sensors.extend(FRONT_SENSORS_Z.map(|z| Vector::<3>::new(hi[0], SENSOR_Y, z)));
+        sensors.extend(TOP_SENSORS_X.map(|x| Vector::<3>::new(x, SENSOR_Y, hi[2])));
+        Ok(Self {
+            dx,
+            size,
+            walled,
+            column: (column_lo, column_hi),
+            obstacle: (lo, hi),
+            sensors,
+        })
+    }
+
+    /// The base of each height gauge's line, on the floor.
+    fn gauge_bases() -> [Vector<3>; 4] {
+        GAUGES_X.map(|x| Vector::<3>::new(x, SENSOR_Y, 0.0))
+    }
+}
+
+impl Case<3> for DamBreak3d {
+    fn info(&self) -> &'static CaseInfo {
+        &INFO
+    }
+
+    /// The tank with its walls, the column (filled from its own lattice, as here), the box,
+    /// P1 ... P8 and the four gauges, sampled as here.
+    fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
+        export_case(self, params, resolution, |_| {
+            let g = Geometry::at(resolution)?;
+            Ok(SceneLayout {
+                min: Vector::zeros(),
+                max: g.walled,
+                sides: vec!["left", "right", "front", "back", "bottom"],
+                lid: None,
+                fluid: vec![ExportBlock {
+                    own_lattice: true,
+                    ..ExportBlock::hydrostatic(g.column.0, g.column.1)
+                }],
+                obstacles: vec![g.obstacle],
+                sensors: SENSOR_NAMES
+                    .iter()
+                    .zip(&g.sensors)
+                    .map(|(n, x)| (n.to_string(), *x))
+                    .collect(),
+                gauges: GAUGE_NAMES
+                    .iter()
+                    .zip(Geometry::gauge_bases())
+                    .map(|(n, x)| (n.to_string(), x, g.size[2]))
+                    .collect(),
+                samples: Some(SAMPLES),
+            })
+        })
+    }
+
+    fn unsupported(&self, variant: &str) -> Option<&'static str> {
+        (variant == "fvpm").then_some(FVPM_UNSUPPORTED)
+    }
+
+    fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<3>> {
+        let geometry = Geometry::at(resolution)?;
+        let Geometry {
+            dx,
+            size,
+            walled,
+            column: (column_lo, column_hi),
+            obstacle: (lo, hi),
+            ..
+        } = geometry;
         let fluid = fluid_from_positions(
             &lattice_box(column_lo, column_hi, dx),
             dx,
@@ -212,14 +293,11 @@ impl Case<3> for DamBreak3d {
             ("obstacle_top_z", hi[2]),
             ("u_ref", u_ref),
         ]);
-        let mut sensors = Vec::with_capacity(8);
-        sensors.extend(FRONT_SENSORS_Z.map(|z| Vector::<3>::new(hi[0], SENSOR_Y, z)));
-        sensors.extend(TOP_SENSORS_X.map(|x| Vector::<3>::new(x, SENSOR_Y, hi[2])));
         Ok(Setup {
             scene,
             derived,
             observer: Box::new(SphericObserver {
-                sensors,
+                sensors: geometry.sensors,
                 gauge_top: size[2],
                 dx,
                 rows: Vec::new(),
@@ -249,10 +327,10 @@ impl Observer<3> for SphericObserver {
                 .map(|x| solver.wall_pressure(x).unwrap_or(0.0)),
         );
         let kernel_sum = |x: &Vector<3>| solver.probe(x).map_or(0.0, |p| p.shepard);
-        row.extend(GAUGES_X.map(|x| {
-            let base = Vector::<3>::new(x, SENSOR_Y, 0.0);
-            height_gauge(kernel_sum, base, 2, self.gauge_top, 0.5 * self.dx)
-        }));
+        row.extend(
+            Geometry::gauge_bases()
+                .map(|base| height_gauge(kernel_sum, base, 2, self.gauge_top, 0.5 * self.dx)),
+        );
         self.rows.push(row);
     }
 
@@ -279,12 +357,28 @@ impl Observer<3> for SphericObserver {
         let curves = vec![
             Curve {
                 file: "pressure.csv",
-                header: &["t", "P1", "P2", "P3", "P4", "P5", "P6", "P7", "P8"],
+                header: &[
+                    "t",
+                    SENSOR_NAMES[0],
+                    SENSOR_NAMES[1],
+                    SENSOR_NAMES[2],
+                    SENSOR_NAMES[3],
+                    SENSOR_NAMES[4],
+                    SENSOR_NAMES[5],
+                    SENSOR_NAMES[6],
+                    SENSOR_NAMES[7],
+                ],
                 rows: pressure,
             },
             Curve {
                 file: "heights.csv",
-                header: &["t", "h_x0496", "h_x0992", "h_x1488", "h_x2638"],
+                header: &[
+                    "t",
+                    GAUGE_NAMES[0],
+                    GAUGE_NAMES[1],
+                    GAUGE_NAMES[2],
+                    GAUGE_NAMES[3],
+                ],
                 rows: heights,
             },
         ];

@@ -4,7 +4,7 @@
 //! transducer on the face), is compared with Buchner's (2002) measurements, time scaled as
 //! `t sqrt(g / H)` (the data file's note).
 
-use super::user_scene::{derived, export_case, BoxLayout};
+use super::user_scene::{derived, export_case, ExportBlock, SceneLayout};
 use super::{
     gravity_tank_scene, json_values, metric_map, open_tank, Case, CaseInfo, Curve, Observer,
     Outcome, Setup,
@@ -109,17 +109,25 @@ pub fn probe_metrics(t: &[f64], p: &[f64]) -> ProbeMetrics {
     }
 }
 
+/// The wall pressure sensor on the face of the right wall of a tank `length` long.
+fn sensor_point(length: f64) -> Vector<2> {
+    Vector::<2>::new(length, PROBE_Y * H)
+}
+
 impl Case<2> for DamBreakImpact {
     fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
         export_case(self, params, resolution, |setup| {
-            Ok(BoxLayout {
-                min: [0.0, 0.0],
-                // The tank is open: the domain's top is the walls' top.
-                max: [derived(setup, "tank_length")?, setup.scene.domain_max[1]],
-                sides: vec!["left", "right", "bottom"],
-                lid: None,
-                fluid: ([0.0, 0.0], [2.0 * H, H], [0.0, 0.0], None),
-            })
+            let length = derived(setup, "tank_length")?;
+            // The tank is open: the domain's top is the walls' top.
+            let mut layout = SceneLayout::walled_box(
+                Vector::zeros(),
+                Vector::<2>::new(length, setup.scene.domain_max[1]),
+                vec!["left", "right", "bottom"],
+                ExportBlock::hydrostatic(Vector::zeros(), Vector::<2>::new(2.0 * H, H)),
+            );
+            layout.sensors = vec![("probe".into(), sensor_point(length))];
+            layout.samples = Some(SAMPLES);
+            Ok(layout)
         })
     }
 
@@ -190,7 +198,7 @@ impl Case<2> for DamBreakImpact {
             scene,
             derived,
             observer: Box::new(SensorObserver {
-                at: Vector::<2>::new(length, PROBE_Y * H),
+                at: sensor_point(length),
                 rows: Vec::new(),
             }),
         })

@@ -3,7 +3,7 @@
 //! ([`tank_at_rest`], [`RestObserver`]); `hydrostatic-3d` ([`super::hydrostatic_3d`]) is the
 //! same case in a 1 x 1 tank.
 
-use super::user_scene::{derived, export_case, BoxLayout};
+use super::user_scene::{derived, export_case, ExportBlock, SceneLayout};
 use super::{
     gravity_tank_scene, jitter, json_values, metric_map, open_tank, perturb, surface_level, Case,
     CaseInfo, Curve, Observer, Outcome, Setup, PERTURB_PARAM,
@@ -91,13 +91,15 @@ impl Case<2> for Hydrostatic {
     fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
         export_case(self, params, resolution, |setup| {
             let width = derived(setup, "tank_width")?;
-            Ok(BoxLayout {
-                min: [0.0, 0.0],
-                max: [width, derived(setup, "tank_height")?],
-                sides: vec!["left", "right", "bottom"],
-                lid: None,
-                fluid: ([0.0, 0.0], [width, params.f64("depth")?], [0.0, 0.0], None),
-            })
+            Ok(SceneLayout::walled_box(
+                Vector::zeros(),
+                Vector::<2>::new(width, derived(setup, "tank_height")?),
+                vec!["left", "right", "bottom"],
+                ExportBlock::hydrostatic(
+                    Vector::zeros(),
+                    Vector::<2>::new(width, params.f64("depth")?),
+                ),
+            ))
         })
     }
 

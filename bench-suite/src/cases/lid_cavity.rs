@@ -5,7 +5,7 @@
 //! wcsph default options: `hdx=1.5`, no shifting (measured figures in
 //! [`LidCavity::default_options`]).
 
-use super::user_scene::{export_case, BoxLayout};
+use super::user_scene::{export_case, ExportBlock, SceneLayout};
 use super::{
     box_walls, jitter, json_values, perturb, sample_line, Case, CaseInfo, Curve, Observer, Outcome,
     Setup, PERTURB_PARAM,
@@ -96,18 +96,17 @@ pub fn default_t_end(re: f64) -> f64 {
 impl Case<2> for LidCavity {
     fn scene_file(&self, params: &Params, resolution: usize) -> Option<Result<String>> {
         export_case(self, params, resolution, |setup| {
-            Ok(BoxLayout {
-                min: [0.0, 0.0],
-                max: [1.0, 1.0],
-                sides: vec!["left", "right", "bottom", "top"],
-                lid: Some(("top", [U, 0.0])),
-                fluid: (
-                    [0.0, 0.0],
-                    [1.0, 1.0],
-                    [0.0, 0.0],
-                    Some(setup.scene.background_pressure),
-                ),
-            })
+            let mut layout = SceneLayout::walled_box(
+                Vector::zeros(),
+                Vector::<2>::new(1.0, 1.0),
+                vec!["left", "right", "bottom", "top"],
+                ExportBlock {
+                    pressure: Some(setup.scene.background_pressure),
+                    ..ExportBlock::hydrostatic(Vector::zeros(), Vector::<2>::new(1.0, 1.0))
+                },
+            );
+            layout.lid = Some(("top", Vector::<2>::new(U, 0.0)));
+            Ok(layout)
         })
     }
 
