@@ -27,8 +27,8 @@
 //! a serial sweep's), and a sweep resumes from the run folders it finds, as a study does.
 //! Rows go to `stability.csv`, the tables and plots to the report ([`crate::stress_report`]).
 
-use crate::cases::user_scene::UserScene;
-use crate::cases::{self, AnyCase, Case};
+use crate::cases::user_scene::SceneFile;
+use crate::cases::{self, AnyCase};
 use crate::records::RunSummary;
 use crate::run::{self, RunRequest};
 use crate::study::{run_one, PlannedRun};
@@ -278,7 +278,7 @@ fn impact_tasks(variants: &[String], out: &Path) -> Result<Vec<Task>> {
     for (name, text) in IMPACT_SCENES {
         let file = scenes.join(format!("{name}.toml"));
         std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
-        let scene = UserScene::parse(text, &file)?;
+        let scene = SceneFile::parse(text, &file)?;
         for variant in variants {
             if let Some(why) = scene.unsupported(variant) {
                 tasks.push(Task::NotApplicable(StressRow {
@@ -917,7 +917,7 @@ mod tests {
         );
         // Every impact scene is a valid scene file.
         for (name, text) in IMPACT_SCENES {
-            let s = UserScene::parse(text, Path::new(name)).unwrap();
+            let s = SceneFile::parse(text, Path::new(name)).unwrap();
             assert_eq!(s.info().name, *name);
         }
     }
