@@ -298,3 +298,24 @@ fn the_dam_break_impact_runs_to_its_end() {
     let s = run_isph("dam-break-impact", 16, None);
     assert_stable_with_finite_metrics(&s);
 }
+
+/// isph's taylor-green error falls from N = 50 to N = 100 at the case's own end time (issue
+/// 34). The pair is where the plain viscous sum turned the error back (velocity_l1 0.0020 ->
+/// 0.0026): its first-order error on the sheared, shifted particle set grows as 1 / h, and
+/// N = 100 is also the first of these resolutions whose step is set by the viscous limit (712
+/// steps, 267 at N = 50). To t = 1 the old code still fell (0.0031 -> 0.0014), so the test
+/// runs the whole decay. About a minute in release on two cores, nearly all of it N = 100.
+#[test]
+fn isph_taylor_green_error_falls_from_n_50_to_100() {
+    let l1 = |n: usize| {
+        let s = run_isph("taylor-green", n, None);
+        assert_stable_with_finite_metrics(&s);
+        s.errors["velocity_l1"]
+    };
+    let (coarse, fine) = (l1(50), l1(100));
+    println!("taylor-green isph velocity_l1: N = 50 {coarse:.5}, N = 100 {fine:.5}");
+    assert!(
+        fine < coarse,
+        "velocity_l1 does not fall from N = 50 ({coarse}) to N = 100 ({fine})"
+    );
+}

@@ -242,6 +242,16 @@ pub mod decl {
     );
     /// `viscous_form`.
     pub const VISCOUS_FORM: OptionSpec = sph_core::terms::viscosity::VISCOUS_FORM;
+    /// `viscous_correction`: on by default since the plain viscous sum's first-order error
+    /// on the sheared particle set grows as the resolution is refined (taylor-green
+    /// velocity_l1 at N = 50, 100, 200: 0.0020, 0.0026, 0.0102 without; see
+    /// `crate::predict` and docs/isph.md).
+    pub const VISCOUS_CORRECTION: OptionSpec = OptionSpec::flag(
+        "viscous_correction",
+        true,
+        "remove the first-order term of the viscous Laplacian with the renormalised velocity \
+         gradient where the support is full (Fatehi & Manzari 2011)",
+    );
 }
 
 /// Every ISPH option, in `list` order.
@@ -266,6 +276,7 @@ pub const OPTIONS: &[OptionSpec] = &[
     decl::WALL_SEPARATION,
     decl::ADVECTION,
     decl::VISCOUS_FORM,
+    decl::VISCOUS_CORRECTION,
     decl::MAX_SPEED_RATIO,
     decl::MAX_TENSION,
 ];
@@ -275,6 +286,8 @@ pub const OPTIONS: &[OptionSpec] = &[
 pub struct IsphOptions {
     /// Form of the laminar viscous term between fluid particles (`viscous_form`).
     pub viscous_form: ViscousForm,
+    /// First-order correction of the viscous Laplacian (`viscous_correction`, `crate::predict`).
+    pub viscous_correction: bool,
     /// Kernel shape (`kernel`).
     pub kernel: KernelChoice,
     /// Smoothing length over particle spacing (`hdx`).
@@ -337,6 +350,7 @@ impl IsphOptions {
         use decl::*;
         let o = Self {
             viscous_form: opts.choice(&VISCOUS_FORM)?,
+            viscous_correction: opts.flag(&VISCOUS_CORRECTION)?,
             kernel: opts.choice(&KERNEL)?,
             hdx: opts.real(&HDX)?,
             solver: opts.choice(&SOLVER)?,

@@ -1,17 +1,110 @@
 //! The prediction of the projection: `u* = u + dt (nu lap u + g)`, with the laminar term of
 //! Morris, Fox & Zhu (1997) in its incompressible form (`sph_core::terms::viscosity`) and the
 //! walls' no-slip ghost velocities.
+//!
+//! The first-order correction of the viscous Laplacian (`viscous_correction`, on by default;
+//! the first-order part of the consistent Laplacian of Fatehi & Manzari 2011). The SPH sum
+//! `sum_j V_j pair(v_i - v_j, x_ij)` sees a linear velocity field as `sum_j V_j pair((grad
+//! v)_i x_ij, x_ij)`, which vanishes on a lattice but not on a disordered set: there it is
+//! of order `|grad v| delta / h` for a relative disorder `delta`, an error that grows as the
+//! resolution is refined at a given disorder. Particles sheared off their lattice by the flow
+//! and kept from clustering by the shifting hold a disorder that does not fall with `h` (on
+//! taylor-green `|M - I|` is about 0.02 at N = 50 and at N = 100), so the plain sum turns
+//! back: on the particles of a taylor-green run at t = 1 its error against the exact
+//! Laplacian `-8 pi^2 u` is 7 % (RMS) at N = 50 and 10 % at N = 100, and the vortex's decay
+//! rate with it (`docs/isph.md`). The correction subtracts the linear part with the
+//! renormalised velocity gradient `G_i` (`sph_core::terms::gradient`):
+//! `sum_j V_j pair(v_i - v_j - G_i x_ij, x_ij)`, exact for linear fields on any arrangement
+//! (1.1 % and 1.5 % at those resolutions). It is applied where the support is full (smallest
+//! moment eigenvalue at least `LAMBDA_NEAR`, walls with their ghost velocities counted):
+//! near a free surface the viscous term keeps its plain form, whose dissipation there the
+//! standing-wave case measures. The correction is not antisymmetric in the pair, so the
+//! viscous term no longer conserves momentum to round-off; the pressure term never did
+//! (renormalised gradient).
 
 use crate::method::Isph;
 use sph_core::boundary::WallSlip;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
-use sph_core::terms::viscosity::laplacian_factor;
+use sph_core::terms::free_surface::{min_eigenvalue, LAMBDA_NEAR};
+use sph_core::terms::gradient::{moment_term, vector_term, Mat};
+use sph_core::terms::viscosity::{laplacian_factor, ViscousForm};
 use sph_core::{KernelShape, Vector};
+
+/// The sums of one particle from which the first-order part of its viscous sum follows: the
+/// moment matrix and raw velocity gradient (`sph_core::terms::gradient`), and the moments
+/// that the viscous pair terms give a linear field: `b = sum_j V_j c_ij x_ij` for the pairs
+/// in Morris's form (factor `c_ij`), `t[c] = sum_j V_j w_ij x_ij,c x_ij x_ij^T` for those in
+/// Monaghan & Cleary's (factor `w_ij` of `(v_ij . x_ij) x_ij`).
+#[derive(Clone, Copy)]
+struct FirstOrderSums<const D: usize> {
+    moment: Mat<D>,
+    grad: Mat<D>,
+    b: Vector<D>,
+    t: [Mat<D>; D],
+}
+
+impl<const D: usize> FirstOrderSums<D> {
+    fn zero() -> Self {
+        Self {
+            moment: Mat::zeros(),
+            grad: Mat::zeros(),
+            b: Vector::zeros(),
+            t: [Mat::zeros(); D],
+        }
+    }
+
+    /// Adds neighbour `j` (`d = x_i - x_j`, `dv = v_j - v_i`, volume `vol`, kernel factor
+    /// `f_ij`) whose viscous pair term has the form `form`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn add(
+        &mut self,
+        form: ViscousForm,
+        f_ij: f64,
+        r2: f64,
+        eta2: f64,
+        vol: f64,
+        d: &Vector<D>,
+        dv: &Vector<D>,
+    ) {
+        let grad_w = d * f_ij;
+        self.moment -= moment_term(&grad_w, vol, d);
+        self.grad += vector_term(&grad_w, vol, dv);
+        match form {
+            ViscousForm::Morris => self.b += d * (vol * laplacian_factor(2.0, f_ij, r2, eta2)),
+            ViscousForm::MonaghanCleary => {
+                let w = vol * 2.0 * (D as f64 + 2.0) * f_ij / (r2 + eta2);
+                let ddt = d * d.transpose();
+                for (c, t) in self.t.iter_mut().enumerate() {
+                    *t += ddt * (w * d[c]);
+                }
+            }
+        }
+    }
+
+    /// `sum_j V_j pair(G x_ij, x_ij)` with the renormalised gradient `G`, where the support
+    /// is full; zero elsewhere.
+    fn correction(&self) -> Vector<D> {
+        if min_eigenvalue(&self.moment) < LAMBDA_NEAR {
+            return Vector::zeros();
+        }
+        let Some(inv) = self.moment.try_inverse() else {
+            return Vector::zeros();
+        };
+        let g = self.grad * inv.transpose();
+        let mut c = g * self.b;
+        for (k, t) in self.t.iter().enumerate() {
+            c[k] += g.component_mul(t).sum();
+        }
+        c
+    }
+}
 
 impl<K: KernelShape, const D: usize> Isph<K, D> {
     /// `u* = u + dt (nu lap u + g)` with the laminar term of Morris et al. (1997): the fluid
-    /// pairs in one symmetric sweep, the walls and the update particle by particle.
+    /// pairs in one symmetric sweep, the walls, the first-order correction and the update
+    /// particle by particle.
     pub(crate) fn predict(&mut self, frame: &Frame<K, D>, dt: f64) {
         let k = &frame.kernel;
         let support = k.support();
@@ -26,6 +119,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         // without the neighbour's volume is shared by both particles.
         let factor = |r: f64| laplacian_factor(2.0, k.f_ij(r), r * r, eta2);
         let form = self.opts.viscous_form;
+        let first_order = viscous && self.opts.viscous_correction;
         let sums = viscous.then(|| {
             self.sweeps.vectors.sweep(
                 fl,
@@ -41,15 +135,47 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             )
         });
         par_gather(&mut self.u_star, |i, out| {
+            let xi = f.x[i];
             let vi = f.v[i];
             let mut a = g;
             if let Some(sums) = sums {
                 let mut lap = sums[i];
                 if wall_visc {
-                    let xi = f.x[i];
                     lap = wl.fold_neighbours(&xi, &w.x, support, lap, |acc, j, _, r| {
                         acc + (vi - ws[j].v_visc) * (w.vol[j] * factor(r))
                     });
+                }
+                if first_order {
+                    let mut fo = fl.fold_neighbours(
+                        &xi,
+                        &f.x,
+                        support,
+                        FirstOrderSums::zero(),
+                        |mut s, j, d, r| {
+                            if j != i && r > 0.0 {
+                                s.add(form, k.f_ij(r), r * r, eta2, f.vol[j], &d, &(f.v[j] - vi));
+                            }
+                            s
+                        },
+                    );
+                    if wall_visc {
+                        fo = wl.fold_neighbours(&xi, &w.x, support, fo, |mut s, j, d, r| {
+                            if r > 0.0 {
+                                let dv = ws[j].v_visc - vi;
+                                s.add(
+                                    ViscousForm::Morris,
+                                    k.f_ij(r),
+                                    r * r,
+                                    eta2,
+                                    w.vol[j],
+                                    &d,
+                                    &dv,
+                                );
+                            }
+                            s
+                        });
+                    }
+                    lap -= fo.correction();
                 }
                 a += lap * nu;
             }

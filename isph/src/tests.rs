@@ -440,8 +440,9 @@ fn a_3d_periodic_box_conserves_momentum_where_the_scheme_is_antisymmetric() {
         (q, scale)
     };
     // The prediction on a disordered arrangement (30 steps without shifting): measured
-    // 3.7e-16 of sum m |v|, for a velocity change of 6.6e-3 at dt = 0.01.
-    let mut s = isph3(&scene, &["shifting=off"]);
+    // 3.7e-16 of sum m |v|, for a velocity change of 6.6e-3 at dt = 0.01. Without the
+    // viscous first-order correction, which is not antisymmetric (`crate::predict`).
+    let mut s = isph3(&scene, &["shifting=off", "viscous_correction=off"]);
     for _ in 0..30 {
         s.step().unwrap();
     }
@@ -473,4 +474,69 @@ fn a_3d_periodic_box_conserves_momentum_where_the_scheme_is_antisymmetric() {
     let d = sph_core::samples::drift_over(&mut s, 200).unwrap();
     assert!(d.mass < 1e-12 && d.momentum < 1e-3, "{d:?}");
     assert!(d.time > 5.0 && d.velocity_change > 0.3, "{d:?}");
+}
+
+/// RMS over the particles of `(u* - u) / (nu dt)` against the exact Laplacian `-8 pi^2 u`
+/// of the Taylor-Green field on an `n x n` lattice jittered by a tenth of a spacing (fixed
+/// seed), relative to the RMS of the exact Laplacian.
+fn viscous_laplacian_error(n: usize, opts: &[&str]) -> f64 {
+    let re = 100.0;
+    let mut s = isph(&taylor_green(n, re), opts);
+    let dx = 1.0 / n as f64;
+    let mut seed: u64 = 0x5eed;
+    let mut uniform = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for x in s.frame.fluid.x.iter_mut() {
+        for a in 0..2 {
+            x[a] = (x[a] + 0.1 * dx * (2.0 * uniform() - 1.0)).rem_euclid(1.0);
+        }
+    }
+    s.frame.invalidate_index();
+    s.ensure_index();
+    let xs = s.frame.fluid.x.clone();
+    for (v, x) in s.frame.fluid.v.iter_mut().zip(&xs) {
+        *v = taylor_green_velocity(x);
+    }
+    let dt = 1e-3;
+    s.method.predict(&s.frame, dt);
+    let nu = 1.0 / re;
+    let (mut e2, mut x2) = (0.0, 0.0);
+    for (us, v) in s.method.u_star.iter().zip(&s.frame.fluid.v) {
+        let exact = v * (-8.0 * PI * PI);
+        e2 += ((us - v) / (nu * dt) - exact).norm_squared();
+        x2 += exact.norm_squared();
+    }
+    (e2 / x2).sqrt()
+}
+
+#[test]
+fn the_corrected_viscous_laplacian_does_not_grow_with_resolution_on_a_disordered_set() {
+    // The plain SPH sum sees a linear field on a disordered set as a term of order
+    // |grad u| delta / h: at a given relative disorder its error grows as the lattice is
+    // refined, which turned isph's taylor-green error back above N = 50. With the
+    // first-order term removed the error is of order delta (the second moments) and
+    // does not grow.
+    let ns = [20, 40, 80];
+    let plain: Vec<f64> = ns
+        .iter()
+        .map(|&n| viscous_laplacian_error(n, &["viscous_correction=off"]))
+        .collect();
+    let corrected: Vec<f64> = ns
+        .iter()
+        .map(|&n| viscous_laplacian_error(n, &[]))
+        .collect();
+    println!("N {ns:?}: plain {plain:.4?}, corrected {corrected:.4?}");
+    for k in 1..ns.len() {
+        // The plain error grows about in proportion to N.
+        assert!(plain[k] > 1.5 * plain[k - 1], "plain {plain:?}");
+        assert!(
+            corrected[k] < 1.1 * corrected[k - 1],
+            "corrected {corrected:?}"
+        );
+    }
+    assert!(corrected[2] < 0.25 * plain[2], "{corrected:?} vs {plain:?}");
 }
