@@ -149,14 +149,22 @@ fn isph_runs_every_case_it_supports() {
 /// The stress test's disorder at 10 % (`bench-suite stress hydrostatic`): with the threshold
 /// on div r alone, the jittered top-right corner particle, whose wall above the water fills
 /// part of its support, was not on the surface, held 1110 Pa instead of 276 and was thrown out
-/// of the tank at t = 3.6 s; the scan of Marrone et al. (2010) finds it (N = 16: largest speed
-/// 0.061 sqrt(gH) at t_end).
+/// of the tank at t = 3.6 s (over the open top: it is removed and counted, and the run goes
+/// on); the scan of Marrone et al. (2010) finds it (N = 16: largest speed 0.061 sqrt(gH) at
+/// t_end, no water lost).
 #[test]
 fn a_jittered_tank_keeps_its_water() {
+    let left = |s: &RunSummary| {
+        s.params
+            .get("outflow_particles")
+            .and_then(|v| v.as_f64())
+            .unwrap_or(0.0)
+    };
     let jitter = [("perturb", "0.1")];
     let s = run_isph_with("hydrostatic", 16, None, &jitter, &[], |_| ());
     assert_stable_with_finite_metrics(&s);
     assert!(s.errors["max_velocity"] < 0.2, "{:?}", s.errors);
+    assert_eq!(left(&s), 0.0, "water left the tank: {:?}", s.params);
     let old = run_isph_with(
         "hydrostatic",
         16,
@@ -166,8 +174,8 @@ fn a_jittered_tank_keeps_its_water() {
         |_| (),
     );
     assert!(
-        !old.stable,
-        "the threshold alone now survives: {:?}",
+        !old.stable || left(&old) > 0.0,
+        "the threshold alone now keeps its water: {:?}",
         old.errors
     );
 }
