@@ -28,20 +28,17 @@ use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
 use sph_core::terms::free_surface::{min_eigenvalue, LAMBDA_NEAR};
 use sph_core::terms::gradient::{moment_term, vector_term, Mat};
-use sph_core::terms::viscosity::{laplacian_factor, ViscousForm};
+use sph_core::terms::viscosity::{laplacian_factor, LinearPairMoments, ViscousForm};
 use sph_core::{KernelShape, Vector};
 
 /// The sums of one particle from which the first-order part of its viscous sum follows: the
 /// moment matrix and raw velocity gradient (`sph_core::terms::gradient`), and the moments
-/// that the viscous pair terms give a linear field: `b = sum_j V_j c_ij x_ij` for the pairs
-/// in Morris's form (factor `c_ij`), `t[c] = sum_j V_j w_ij x_ij,c x_ij x_ij^T` for those in
-/// Monaghan & Cleary's (factor `w_ij` of `(v_ij . x_ij) x_ij`).
+/// that the viscous pair terms give a linear field ([`LinearPairMoments`]).
 #[derive(Clone, Copy)]
 struct FirstOrderSums<const D: usize> {
     moment: Mat<D>,
     grad: Mat<D>,
-    b: Vector<D>,
-    t: [Mat<D>; D],
+    pairs: LinearPairMoments<D>,
 }
 
 impl<const D: usize> FirstOrderSums<D> {
@@ -49,8 +46,7 @@ impl<const D: usize> FirstOrderSums<D> {
         Self {
             moment: Mat::zeros(),
             grad: Mat::zeros(),
-            b: Vector::zeros(),
-            t: [Mat::zeros(); D],
+            pairs: LinearPairMoments::zero(),
         }
     }
 
@@ -71,16 +67,7 @@ impl<const D: usize> FirstOrderSums<D> {
         let grad_w = d * f_ij;
         self.moment -= moment_term(&grad_w, vol, d);
         self.grad += vector_term(&grad_w, vol, dv);
-        match form {
-            ViscousForm::Morris => self.b += d * (vol * laplacian_factor(2.0, f_ij, r2, eta2)),
-            ViscousForm::MonaghanCleary => {
-                let w = vol * 2.0 * (D as f64 + 2.0) * f_ij / (r2 + eta2);
-                let ddt = d * d.transpose();
-                for (c, t) in self.t.iter_mut().enumerate() {
-                    *t += ddt * (w * d[c]);
-                }
-            }
-        }
+        self.pairs.add(form, vol, f_ij, r2, eta2, d);
     }
 
     /// `sum_j V_j pair(G x_ij, x_ij)` with the renormalised gradient `G`, where the support
@@ -92,12 +79,7 @@ impl<const D: usize> FirstOrderSums<D> {
         let Some(inv) = self.moment.try_inverse() else {
             return Vector::zeros();
         };
-        let g = self.grad * inv.transpose();
-        let mut c = g * self.b;
-        for (k, t) in self.t.iter().enumerate() {
-            c[k] += g.component_mul(t).sum();
-        }
-        c
+        self.pairs.apply(&(self.grad * inv.transpose()))
     }
 }
 

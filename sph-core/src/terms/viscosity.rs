@@ -103,6 +103,61 @@ impl ViscousForm {
     }
 }
 
+/// What the incompressible viscous pair sum `sum_j pair(2 V_j; G x_ij, x_ij)` of
+/// [`ViscousForm`] gives a linear velocity field `v(x) = G x`, gathered over the pairs
+/// before `G` is known: `b = sum_j c_ij x_ij` for the pairs in Morris's form (`c_ij` their
+/// factor, [`laplacian_factor`]), `t[c] = sum_j w_ij x_ij,c x_ij x_ij^T` for those in
+/// Monaghan & Cleary's (`w_ij` the factor of `(v_ij . x_ij) x_ij`). Its
+/// [`apply`](Self::apply) is that sum for a given `G`: the first-order error of the viscous
+/// sum on a disordered set, which a consistent Laplacian subtracts (Fatehi & Manzari 2011).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearPairMoments<const D: usize> {
+    b: Vector<D>,
+    t: [crate::terms::gradient::Mat<D>; D],
+}
+
+impl<const D: usize> LinearPairMoments<D> {
+    /// No pair yet.
+    pub fn zero() -> Self {
+        Self {
+            b: Vector::zeros(),
+            t: [crate::terms::gradient::Mat::zeros(); D],
+        }
+    }
+
+    /// Adds the pair `d = x_i - x_j` of neighbour volume `vol` in the form `form`.
+    #[inline(always)]
+    pub fn add(
+        &mut self,
+        form: ViscousForm,
+        vol: f64,
+        f_ij: f64,
+        r2: f64,
+        eta2: f64,
+        d: &Vector<D>,
+    ) {
+        match form {
+            ViscousForm::Morris => self.b += d * (vol * laplacian_factor(2.0, f_ij, r2, eta2)),
+            ViscousForm::MonaghanCleary => {
+                let w = vol * 2.0 * (D as f64 + 2.0) * f_ij / (r2 + eta2);
+                let ddt = d * d.transpose();
+                for (c, t) in self.t.iter_mut().enumerate() {
+                    *t += ddt * (w * d[c]);
+                }
+            }
+        }
+    }
+
+    /// `sum_j pair(2 V_j; G x_ij, x_ij)` over the pairs added.
+    pub fn apply(&self, g: &crate::terms::gradient::Mat<D>) -> Vector<D> {
+        let mut c = g * self.b;
+        for (k, t) in self.t.iter().enumerate() {
+            c[k] += g.component_mul(t).sum();
+        }
+        c
+    }
+}
+
 /// The `viscous_form` option, shared by the methods: Morris's by default (the accurate
 /// Laplacian); a case whose flow is a free-surface wave asks for Monaghan & Cleary's.
 pub const VISCOUS_FORM: crate::options::OptionSpec =
@@ -147,6 +202,30 @@ pub fn laplacian_factor_inv(coef: f64, f_ij: f64, r2: f64, inv_r2_eta2: f64) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The moments give what the pair terms give a linear field, in both forms.
+    #[test]
+    fn linear_pair_moments_are_the_pair_sum_of_a_linear_field() {
+        let g =
+            crate::terms::gradient::Mat::<3>::from_fn(|a, b| 0.3 * a as f64 - 0.7 * b as f64 + 0.1);
+        let eta2 = 1e-6;
+        for form in [ViscousForm::Morris, ViscousForm::MonaghanCleary] {
+            let mut m = LinearPairMoments::<3>::zero();
+            let mut direct = Vector::<3>::zeros();
+            for k in 0..7 {
+                let t = k as f64;
+                let d = Vector::<3>::new(0.1 * t.sin(), 0.07 * (2.0 * t).cos(), 0.05 - 0.013 * t);
+                let (vol, f_ij, r2) = (1e-3 * (1.0 + 0.1 * t), -3.0 - t, d.norm_squared());
+                m.add(form, vol, f_ij, r2, eta2, &d);
+                direct += form.pair(2.0 * vol, f_ij, r2, eta2, &(g * d), &d);
+            }
+            let got = m.apply(&g);
+            assert!(
+                (got - direct).norm() <= 1e-12 * direct.norm(),
+                "{form:?}: {got} {direct}"
+            );
+        }
+    }
     use crate::kernel::{Kernel, QuinticSpline, WendlandC2};
     use crate::particles::Vector;
     use crate::terms::testing::lattice;
