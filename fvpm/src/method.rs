@@ -36,6 +36,7 @@ use crate::interface::{InterfaceGeometry, InterfaceVectors, Supports};
 use crate::options::{FvpmOptions, GeometryChoice, Motion};
 use crate::walls::BoxWalls;
 use crate::{KernelSupport, Quadrature, TopHat};
+use rayon::prelude::*;
 use sph_core::boundary::WallSlip;
 use sph_core::conservative::{ConservativeMethod, ConservativeStepping, ConservedRates};
 use sph_core::diagnostics::BlowUp;
@@ -220,6 +221,8 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
     /// Evaluates the rates at the current state on the step's geometry.
     pub(crate) fn eval_rates(&mut self, frame: &mut Frame<K, D>) {
         self.run_nodes(frame);
+        self.rates
+            .resize(frame.fluid.len(), ConservedRates::default());
         let t0 = std::time::Instant::now();
         FluxPass {
             geometry: &self.geometry,
@@ -253,9 +256,7 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
     /// The node pass (state, velocity gradient, transport velocity) at the current state on
     /// the current geometry, timed as `nodes`.
     fn run_nodes(&mut self, frame: &mut Frame<K, D>) {
-        let n = frame.fluid.len();
-        self.nodes.resize(n, Node::default());
-        self.rates.resize(n, ConservedRates::default());
+        self.nodes.resize(frame.fluid.len(), Node::default());
         let motion = self.opts.motion;
         let u_max = if motion == Motion::Corrected {
             frame.fluid.max_speed()
@@ -316,7 +317,6 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
         frame: &mut Frame<K, D>,
         keep: Keep,
     ) -> Result<(), SolverError> {
-        use rayon::prelude::*;
         self.geometry_method.set_volumes(true);
         let computed = self.compute_geometry(frame, 0.0);
         self.geometry_method.set_volumes(false);
