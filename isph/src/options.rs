@@ -266,6 +266,21 @@ pub mod decl {
         "remove the first-order term of the viscous Laplacian with the renormalised velocity \
          gradient where the support is full (Fatehi & Manzari 2011)",
     );
+    /// `projection_theta`: see `crate::sources`.
+    pub const PROJECTION_THETA: OptionSpec = OptionSpec::real(
+        "projection_theta",
+        Range::closed(0.5, 1.0),
+        1.0,
+        "the projection makes theta u(n+1) + (1 - theta) u(n) divergence-free at the \
+         step's positions (1: the new velocity; 0.5: the step's mean, energy-conserving)",
+    );
+    /// `viscous_moment`: see `crate::predict`.
+    pub const VISCOUS_MOMENT: OptionSpec = OptionSpec::flag(
+        "viscous_moment",
+        false,
+        "with viscous_correction, divide the viscous sum by the kernel's second moment where \
+         the support is full (the sum's lattice deficit, 0.26 % at h/dx 1.5 with Wendland C2)",
+    );
 }
 
 /// Every ISPH option, in `list` order.
@@ -293,6 +308,8 @@ pub const OPTIONS: &[OptionSpec] = &[
     decl::ADVECTION,
     decl::VISCOUS_FORM,
     decl::VISCOUS_CORRECTION,
+    decl::VISCOUS_MOMENT,
+    decl::PROJECTION_THETA,
     decl::MAX_SPEED_RATIO,
     decl::MAX_TENSION,
 ];
@@ -304,6 +321,10 @@ pub struct IsphOptions {
     pub viscous_form: ViscousForm,
     /// First-order correction of the viscous Laplacian (`viscous_correction`, `crate::predict`).
     pub viscous_correction: bool,
+    /// Second-moment normalisation of the corrected viscous sum (`viscous_moment`).
+    pub viscous_moment: bool,
+    /// Weight of the new velocity in the projection's constraint (`projection_theta`).
+    pub projection_theta: f64,
     /// Kernel shape (`kernel`).
     pub kernel: KernelChoice,
     /// Smoothing length over particle spacing (`hdx`).
@@ -373,6 +394,8 @@ impl IsphOptions {
         let o = Self {
             viscous_form: opts.choice(&VISCOUS_FORM)?,
             viscous_correction: opts.flag(&VISCOUS_CORRECTION)?,
+            viscous_moment: opts.flag(&VISCOUS_MOMENT)?,
+            projection_theta: opts.real(&PROJECTION_THETA)?,
             kernel: opts.choice(&KERNEL)?,
             hdx: opts.real(&HDX)?,
             solver: opts.choice(&SOLVER)?,

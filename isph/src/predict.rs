@@ -21,6 +21,13 @@
 //! standing-wave case measures. The correction is not antisymmetric in the pair, so the
 //! viscous term no longer conserves momentum to round-off; the pressure term never did
 //! (renormalised gradient).
+//!
+//! With `viscous_moment` (off by default) the corrected sum is also divided by the kernel's
+//! second moment `M_i = (1/D) sum_j V_j |F_ij| r^4 / (r^2 + eta^2)` where the support is
+//! full: on a quadratic field the corrected sum returns the Laplacian times `M_i`, 0.9974 on
+//! a lattice at h/dx 1.5 and about 0.994 on taylor-green's particles, a deficit that does
+//! not fall with `h` (the scalar part of the second-order term of Fatehi & Manzari 2011;
+//! exact where the second moments are isotropic). Why it is not the default: docs/isph.md.
 
 use crate::method::Isph;
 use sph_core::boundary::WallSlip;
@@ -39,6 +46,8 @@ struct FirstOrderSums<const D: usize> {
     moment: Mat<D>,
     grad: Mat<D>,
     pairs: LinearPairMoments<D>,
+    /// `sum_j V_j |F_ij| r^4 / (r^2 + eta^2)`: D times the kernel's second moment.
+    second: f64,
 }
 
 impl<const D: usize> FirstOrderSums<D> {
@@ -47,6 +56,7 @@ impl<const D: usize> FirstOrderSums<D> {
             moment: Mat::zeros(),
             grad: Mat::zeros(),
             pairs: LinearPairMoments::zero(),
+            second: 0.0,
         }
     }
 
@@ -68,18 +78,34 @@ impl<const D: usize> FirstOrderSums<D> {
         self.moment -= moment_term(&grad_w, vol, d);
         self.grad += vector_term(&grad_w, vol, dv);
         self.pairs.add(form, vol, f_ij, r2, eta2, d);
+        self.second -= 0.5 * vol * laplacian_factor(2.0, f_ij, r2, eta2) * r2;
+    }
+
+    /// Whether the support is full: the smallest moment eigenvalue at least `LAMBDA_NEAR`.
+    fn full_support(&self) -> bool {
+        min_eigenvalue(&self.moment) >= LAMBDA_NEAR
     }
 
     /// `sum_j V_j pair(G x_ij, x_ij)` with the renormalised gradient `G`, where the support
     /// is full; zero elsewhere.
     fn correction(&self) -> Vector<D> {
-        if min_eigenvalue(&self.moment) < LAMBDA_NEAR {
+        if !self.full_support() {
             return Vector::zeros();
         }
         let Some(inv) = self.moment.try_inverse() else {
             return Vector::zeros();
         };
         self.pairs.apply(&(self.grad * inv.transpose()))
+    }
+
+    /// The kernel's second moment `(1/D) sum_j V_j |F_ij| r^4 / (r^2 + eta^2)` where the
+    /// support is full, else 1.
+    fn second_moment(&self) -> f64 {
+        if self.full_support() {
+            self.second / D as f64
+        } else {
+            1.0
+        }
     }
 }
 
@@ -158,6 +184,9 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                         });
                     }
                     lap -= fo.correction();
+                    if self.opts.viscous_moment {
+                        lap /= fo.second_moment();
+                    }
                 }
                 a += lap * nu;
             }

@@ -86,6 +86,13 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             let g = frame.accel.unwrap_or_else(Vector::zeros) * dt;
             self.u_adv.clear();
             self.u_adv.extend(self.u_star.iter().map(|u| u - g));
+            // The constraint on theta u(n+1) + (1 - theta) u(n) (`crate::sources`).
+            let c_old = self.old_velocity_weight();
+            if c_old != 0.0 {
+                for (u, v) in self.u_adv.iter_mut().zip(&frame.fluid.v) {
+                    *u += v * c_old;
+                }
+            }
         }
         // The wall normals serve the wall flux, the scan and the shifting at a free surface.
         if frame.has_walls && (self.opts.wall_flux || frame.free_surface) && !self.normals_given {

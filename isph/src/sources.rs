@@ -18,6 +18,17 @@ use sph_core::terms::viscosity::laplacian_factor;
 use sph_core::{Kernel, KernelShape, Vector};
 
 impl<K: KernelShape, const D: usize> Isph<K, D> {
+    /// The projection makes `theta u(n+1) + (1 - theta) u(n)` divergence-free
+    /// (`projection_theta`): with `u(n+1) = u* - dt grad p / rho`, the source is the
+    /// divergence of `u* + c u(n)`, `c = (1 - theta) / theta`, this weight (zero by default).
+    /// Whatever `theta`, the pressure is the physical one to first order; with `theta = 1`
+    /// the projection removes `dt^2 |grad p|^2 / 2` of kinetic energy a step (u(n) was made
+    /// divergence-free half a step behind the positions it is projected at), with
+    /// `theta = 1/2` the pressure does no work on the step's mean velocity.
+    pub(crate) fn old_velocity_weight(&self) -> f64 {
+        (1.0 - self.opts.projection_theta) / self.opts.projection_theta
+    }
+
     /// Sources of `-lap p = b` and the role of each fluid particle.
     pub(crate) fn sources(&mut self, frame: &Frame<K, D>, dt: f64) {
         // Where the support is cut by the free surface, or the particles are not on a
@@ -50,7 +61,15 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         let (f, w) = (&frame.fluid, &frame.walls);
         let (fl, wl) = (&frame.fluid_list, &frame.wall_list);
         let has_walls = frame.has_walls;
-        let us = &self.u_star;
+        let c_old = self.old_velocity_weight();
+        let (us_raw, v_old) = (&self.u_star, &frame.fluid.v);
+        let ue = |i: usize| {
+            if c_old == 0.0 {
+                us_raw[i]
+            } else {
+                us_raw[i] + v_old[i] * c_old
+            }
+        };
         let g = frame.accel.unwrap_or_else(Vector::zeros);
         let wall_a = frame.walls.vector("a");
         let rho0 = frame.rho0;
@@ -98,7 +117,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                         acc.first_order += t * vj;
                         share.first_order = -(t * vi);
                     }
-                    let div = (us[i] - us[j]).dot(&d) * fij;
+                    let div = (ue(i) - ue(j)).dot(&d) * fij;
                     acc.neg_div += vj * div;
                     share.neg_div = vi * div;
                 }
@@ -108,7 +127,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
         );
         par_gather(&mut self.source, |i, out| {
             let xi = f.x[i];
-            let ui = us[i];
+            let ui = ue(i);
             let cut = cut(i);
             // The first-order term where the support is cut (zero elsewhere).
             let first_order = |acc: Vector<D>, vol: f64, d: Vector<D>, r: f64| {
@@ -127,7 +146,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                     // The wall's predicted velocity carries the body force: the Neumann
                     // condition of the wall rows already holds the fluid against it.
                     let aw = wall_a.map_or(g, |aw| g - aw[j]);
-                    let uw = w.v[j] + aw * dt;
+                    let uw = w.v[j] * (1.0 + c_old) + aw * dt;
                     let mut rel = ui - uw;
                     if flux && w.v[j] == Vector::<D>::zeros() {
                         // The wall condition takes out the normal approach (ppe::WallFlux).

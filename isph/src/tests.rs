@@ -480,6 +480,11 @@ fn a_3d_periodic_box_conserves_momentum_where_the_scheme_is_antisymmetric() {
 /// of the Taylor-Green field on an `n x n` lattice jittered by a tenth of a spacing (fixed
 /// seed), relative to the RMS of the exact Laplacian.
 fn viscous_laplacian_error(n: usize, opts: &[&str]) -> f64 {
+    viscous_laplacian_error_at(n, 0.1, opts)
+}
+
+/// [`viscous_laplacian_error`] on a lattice jittered by `jitter` spacings.
+fn viscous_laplacian_error_at(n: usize, jitter: f64, opts: &[&str]) -> f64 {
     let re = 100.0;
     let mut s = isph(&taylor_green(n, re), opts);
     let dx = 1.0 / n as f64;
@@ -492,7 +497,7 @@ fn viscous_laplacian_error(n: usize, opts: &[&str]) -> f64 {
     };
     for x in s.frame.fluid.x.iter_mut() {
         for a in 0..2 {
-            x[a] = (x[a] + 0.1 * dx * (2.0 * uniform() - 1.0)).rem_euclid(1.0);
+            x[a] = (x[a] + jitter * dx * (2.0 * uniform() - 1.0)).rem_euclid(1.0);
         }
     }
     s.frame.invalidate_index();
@@ -539,4 +544,67 @@ fn the_corrected_viscous_laplacian_does_not_grow_with_resolution_on_a_disordered
         );
     }
     assert!(corrected[2] < 0.25 * plain[2], "{corrected:?} vs {plain:?}");
+}
+
+#[test]
+fn the_second_moment_division_lets_the_viscous_laplacian_converge_on_a_lattice() {
+    // On a lattice the corrected sum returns the Laplacian times the kernel's second moment
+    // (0.9974 at h/dx 1.5) plus the kernel's smoothing of the field, of order h^2: its error
+    // stalls at the moment's deficit. Divided by the moment (`viscous_moment`), only the
+    // smoothing is left, and it falls as h^2.
+    let ns = [40, 80, 160];
+    let err = |opts: &[&str]| -> Vec<f64> {
+        ns.iter()
+            .map(|&n| viscous_laplacian_error_at(n, 0.0, opts))
+            .collect()
+    };
+    let first = err(&[]);
+    let divided = err(&["viscous_moment=on"]);
+    println!("N {ns:?}: first-order corrected {first:.5?}, divided {divided:.5?}");
+    for k in 1..ns.len() {
+        assert!(divided[k] < 0.3 * divided[k - 1], "{divided:?}");
+        assert!(divided[k] < first[k], "{divided:?} vs {first:?}");
+    }
+    // Without the division the error stalls: it falls by less than half at the last doubling.
+    assert!(first[2] > 0.5 * first[1], "{first:?}");
+}
+
+/// Kinetic energy `sum m |v|^2 / 2`.
+fn kinetic_energy(s: &IsphSolver<WendlandC2, 2>) -> f64 {
+    let f = &s.frame.fluid;
+    (0..f.len())
+        .map(|i| 0.5 * f.m[i] * f.v[i].norm_squared())
+        .sum()
+}
+
+#[test]
+fn a_projection_on_the_steps_mean_velocity_keeps_the_inviscid_energy() {
+    // Projecting u(n+1) onto a divergence-free field at the step's midpoint positions
+    // (`projection_theta=1`) removes `dt^2 |grad p|^2 / 2` of energy a step, since u(n) was
+    // made divergence-free half a step behind its positions: for the vortex `2 pi^2 dt^2`
+    // of its energy a step. Projecting the step's mean velocity (`projection_theta=0.5`)
+    // removes that loss to the next order. An inviscid vortex on its lattice, 10 steps,
+    // without shifting and with the plain pressure gradient, whose projection is orthogonal
+    // to round-off on the lattice: the renormalised one adds energy once the flow shears
+    // the lattice (docs/isph.md), from about the tenth step here.
+    let scene = taylor_green(32, 1e12);
+    let opts = ["shifting=off", "grad_correction=off"];
+    let loss = |theta: &str| {
+        let mut s = isph(&scene, &[&opts[..], &[theta]].concat());
+        let e0 = kinetic_energy(&s);
+        let mut dt2 = 0.0;
+        for _ in 0..10 {
+            dt2 += s.step().unwrap().dt.powi(2);
+        }
+        ((e0 - kinetic_energy(&s)) / e0, dt2)
+    };
+    let (first, dt2) = loss("projection_theta=1");
+    let (mean, _) = loss("projection_theta=0.5");
+    let expected = 2.0 * PI * PI * dt2;
+    println!("relative energy loss over 10 steps: theta 1 {first:.3e} (expected {expected:.3e}), theta 0.5 {mean:.3e}");
+    assert!(
+        (first / expected - 1.0).abs() < 0.15,
+        "{first} vs {expected}"
+    );
+    assert!(mean.abs() < 0.05 * first, "{mean} vs {first}");
 }

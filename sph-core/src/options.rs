@@ -104,6 +104,13 @@ impl Range {
             hi: Bound::Exclusive(hi),
         }
     }
+    /// `[lo, hi]`.
+    pub const fn closed(lo: f64, hi: f64) -> Self {
+        Self {
+            lo: Bound::Inclusive(lo),
+            hi: Bound::Inclusive(hi),
+        }
+    }
     /// `(lo, hi]`.
     pub const fn open_closed(lo: f64, hi: f64) -> Self {
         Self {
