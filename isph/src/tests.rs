@@ -569,12 +569,9 @@ fn the_second_moment_division_lets_the_viscous_laplacian_converge_on_a_lattice()
     assert!(first[2] > 0.5 * first[1], "{first:?}");
 }
 
-/// Kinetic energy `sum m |v|^2 / 2`.
+/// Kinetic energy `sum m |v|^2 / 2` (`sph_core::diagnostics::integrals`).
 fn kinetic_energy(s: &IsphSolver<WendlandC2, 2>) -> f64 {
-    let f = &s.frame.fluid;
-    (0..f.len())
-        .map(|i| 0.5 * f.m[i] * f.v[i].norm_squared())
-        .sum()
+    sph_core::diagnostics::integrals(&s.frame.fluid, 0.0, s.frame.rho0, None).kinetic
 }
 
 #[test]
@@ -584,9 +581,10 @@ fn a_projection_on_the_steps_mean_velocity_keeps_the_inviscid_energy() {
     // made divergence-free half a step behind its positions: for the vortex `2 pi^2 dt^2`
     // of its energy a step. Projecting the step's mean velocity (`projection_theta=0.5`)
     // removes that loss to the next order. An inviscid vortex on its lattice, 10 steps,
-    // without shifting and with the plain pressure gradient, whose projection is orthogonal
-    // to round-off on the lattice: the renormalised one adds energy once the flow shears
-    // the lattice (docs/isph.md), from about the tenth step here.
+    // without shifting and with the plain pressure gradient, which adds no energy of its
+    // own there (measured: the loss is within 6 % of the prediction): the renormalised one
+    // adds energy once the flow shears the lattice (docs/isph.md), from about the tenth step
+    // here.
     let scene = taylor_green(32, 1e12);
     let opts = ["shifting=off", "grad_correction=off"];
     let loss = |theta: &str| {
