@@ -64,29 +64,28 @@ fn run_3d_curves(
 }
 
 /// Water at rest in the 3D tank stays at rest and keeps its hydrostatic pressure, for every
-/// method that runs the case (fvpm says why it cannot), at N = 6 to the case's end (20
-/// sqrt(H/g); 2.3 s with isph, 6.5 s with wcsph, 26 s with sph-ale): the bounds of the 2D
-/// case's test at N = 16 (speed below 1 % of sqrt(gH), pressure within 2 % of rho0 g H on
-/// the centre line below the top two rows and above the floor row, where the fluid-only
-/// probe reads half a support above the floor), and a surface that moves less than a tenth
-/// of a spacing.
+/// method, at N = 6 to the case's end (20 sqrt(H/g); 2.3 s with isph, 6.5 s with wcsph,
+/// 26 s with sph-ale, about 2 min with fvpm, whose quadrature geometry is recomputed every
+/// step): the bounds of the 2D case's test at N = 16 (speed below 1 % of sqrt(gH), pressure
+/// within 2 % of rho0 g H on the centre line below the top two rows and above the floor row,
+/// where the fluid-only probe reads half a support above the floor), and a surface that
+/// moves less than a tenth of a spacing; fvpm's surface settles at its own level, 0.18 of a
+/// spacing off (0.15 in the 2D tank at N = 15 with the exact geometry), so its bound is a
+/// quarter of a spacing.
 #[test]
 fn the_3d_tank_stays_at_rest_with_its_hydrostatic_pressure() {
     let case = find("hydrostatic-3d").unwrap();
     assert_eq!(case.dim(), 3);
     for variant in ["wcsph", "isph", "sph-ale", "fvpm"] {
-        if let Some(why) = cannot_run(&case, variant) {
-            assert_eq!(variant, "fvpm", "{why}");
-            assert!(why.contains("free-surface"), "{why}");
-            continue;
-        }
+        assert!(cannot_run(&case, variant).is_none(), "{variant}");
         let (s, profile) = run_3d("hydrostatic-3d", variant, 6, "pressure_profile.csv");
         assert!(s.stable, "{variant}: {:?}", s.failure);
         assert_eq!(s.dim, 3);
         let speed = s.errors["max_velocity"];
         assert!(speed < 0.01, "{variant}: max_velocity {speed}");
         let drift = s.errors["surface_drift"];
-        assert!(drift < 0.1 / 6.0, "{variant}: surface_drift {drift}");
+        let spacings = if variant == "fvpm" { 0.25 } else { 0.1 };
+        assert!(drift < spacings / 6.0, "{variant}: surface_drift {drift}");
         let scale = exact_pressure(0.9, 0.0);
         let rows = &profile.rows;
         assert_eq!(rows.len(), 6);

@@ -63,7 +63,7 @@ pub use domain::{Domain, Wall};
 pub use interface::{GeometryError, InterfaceGeometry, InterfaceVectors, PairList, Supports};
 pub use method::{Fvpm, FvpmSolver};
 pub use options::{FvpmOptions, GeometryChoice, Motion, OPTIONS};
-pub use quadrature::Quadrature;
+pub use quadrature::{FreeSurface, Quadrature, SphereRule};
 use sph_core::{with_kernel, OptionMap, Scene, Solver, SolverError};
 pub use support::{KernelSupport, MollifiedTopHat, SupportShape};
 pub use top_hat::TopHat;

@@ -35,7 +35,7 @@ use crate::fluxes::{FluxPass, Node, NodePass, PairFlux};
 use crate::interface::{InterfaceGeometry, InterfaceVectors, Supports};
 use crate::options::{FvpmOptions, GeometryChoice, Motion};
 use crate::walls::BoxWalls;
-use crate::{KernelSupport, Quadrature, TopHat};
+use crate::{FreeSurface, KernelSupport, Quadrature, TopHat};
 use rayon::prelude::*;
 use sph_core::boundary::WallSlip;
 use sph_core::conservative::{ConservativeMethod, ConservativeStepping, ConservedRates};
@@ -81,9 +81,11 @@ pub struct Fvpm<K: KernelShape, const D: usize> {
     _kernel: std::marker::PhantomData<K>,
 }
 
-/// The geometry method of the options, for dimension `D`.
+/// The geometry method of the options, for dimension `D`; the quadrature computes the
+/// free-surface vectors where the scene has a free surface.
 fn geometry_method<K: KernelShape, const D: usize>(
     opts: &FvpmOptions,
+    free_surface: bool,
 ) -> Box<dyn InterfaceGeometry<D> + Send> {
     match opts.geometry {
         GeometryChoice::TopHat => {
@@ -92,10 +94,17 @@ fn geometry_method<K: KernelShape, const D: usize>(
             *two.downcast::<Box<dyn InterfaceGeometry<D> + Send>>()
                 .expect("the options allow top-hat in 2D only")
         }
-        _ => Box::new(Quadrature::<KernelSupport<K>, D>::new(
-            KernelSupport(K::default()),
-            opts.quadrature_points,
-        )),
+        _ => Box::new(
+            Quadrature::<KernelSupport<K>, D>::new(
+                KernelSupport(K::default()),
+                opts.quadrature_points,
+            )
+            .with_free_surface(if free_surface {
+                FreeSurface::Closed
+            } else {
+                FreeSurface::None
+            }),
+        ),
     }
 }
 
@@ -129,7 +138,7 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
             },
             walls,
             gravity: scene.physics.gravity.unwrap_or_else(Vector::zeros),
-            geometry_method: geometry_method::<K, D>(&opts),
+            geometry_method: geometry_method::<K, D>(&opts, scene.physics.free_surface),
             geometry: InterfaceVectors::new(),
             geometry_valid: false,
             radius: vec![opts.radius * scene.dx; n],

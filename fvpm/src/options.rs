@@ -263,13 +263,6 @@ impl FvpmOptions {
                 scene.name
             )));
         }
-        if o.geometry == GeometryChoice::Quadrature && scene.physics.free_surface {
-            return Err(SolverError::Unsupported(format!(
-                "geometry=quadrature does not compute the free-surface vectors, but scene \
-                 '{}' has a free surface; use geometry=top-hat (2D)",
-                scene.name
-            )));
-        }
         Ok(o)
     }
 }
@@ -313,15 +306,10 @@ mod tests {
         }
         let mut tank = sph_core::samples::hydrostatic_tank(8, 0.5, 0.5);
         tank.physics.free_surface = true;
-        for (item, expect) in [
-            ("motion=eulerian", "motion=lagrangian"),
-            ("geometry=quadrature", "free-surface vectors"),
-        ] {
-            let mut om = OptionMap::parse(&[item.to_string()]).unwrap();
-            let e = FvpmOptions::from_map(&mut om, &tank)
-                .unwrap_err()
-                .to_string();
-            assert!(e.contains(expect), "{item}: {e}");
-        }
+        let mut om = OptionMap::parse(&["motion=eulerian".to_string()]).unwrap();
+        let e = FvpmOptions::from_map(&mut om, &tank)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("motion=lagrangian"), "{e}");
     }
 }

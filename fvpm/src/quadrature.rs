@@ -19,12 +19,38 @@
 //! of `Gamma_ij` differ by round-off only (sigma is summed in another order); the stored
 //! `Gamma_ij` is their mean, which makes `beta_ij = -beta_ji` exact. Since `sum_i psi_i = 1`
 //! at every point, `sum_i V_i` is the lattice's measure of the covered part of the box to
-//! round-off. The conservation law `sum_j beta_ij + beta_i^b = 0` holds up to the quadrature
-//! error of `int grad psi_i` and of the wall integral, which falls as the lattice is refined
-//! (the tests measure it). The free-surface vector `beta_i^f` is not computed (left zero).
+//! round-off. The conservation law `sum_j beta_ij + beta_i^b + beta_i^f = 0` holds up to the
+//! quadrature error of `int grad psi_i` and of the boundary integrals, which falls as the
+//! lattice is refined (the tests measure it).
+//!
+//! The free-surface vector (on request, [`Quadrature::with_free_surface`]): where the support
+//! of i reaches beyond every other support, `psi_i = W_i / sigma = 1` up to the edge of its
+//! own support and drops to 0 there, so `beta_i^f` is the integral of the outward normal over
+//! the part of the sphere `|x - x_i| = R_i` that lies in `Omega` and in no other support. It
+//! depends on the union of the supports only, not on the support function: the exact top-hat
+//! geometry ([`crate::top_hat`]) computes the same vector from its arcs, which the tests
+//! compare against. The sphere is sampled by a symmetric rule ([`SphereRule`]: the circle in
+//! equal arcs, the sphere in bands of equal height cut into nearly square cells of equal area)
+//! at an angular step of `1 / resolution`, so that its spacing on the smallest support matches
+//! the lattice's; a point counts where no neighbour's support holds it and it lies in `Omega`
+//! ([`FreeSurface::Arcs`]).
+//!
+//! Near the edge of the covered region the volume sums are the weak part: where two supports
+//! meet close to both their rims, `psi_i grad W_j / sigma` grows like the inverse distance to
+//! the rim, and the lattice sums of `Gamma_ij` converge slowly there. A blob with free
+//! surfaces keeps a conservation residual of 0.48, 0.15 and 0.056 of the largest `|beta|`
+//! at resolutions 4, 16 and 64 (the arcs themselves are within 0.22, 0.045 and 0.016 of the
+//! exact ones), all of it at the particles whose supports reach the surface: the covered ones
+//! of the same blob keep 2.2e-2, 7.7e-6 and 2.4e-8 (a walled box the supports cover:
+//! 1.5e-2, 3.1e-3 and 7.4e-4 at 4, 8 and 16). A residual is a force on a uniform state (`p + potential` is uniform at rest): the
+//! tank at rest (hydrostatic-3d N = 6) blew up at t = 0.60 s with the arcs. So the method
+//! takes [`FreeSurface::Closed`]: where a support reaches the free surface, `beta_i^f` is the
+//! vector that closes the law, `-(sum_j beta_ij + beta_i^b)` (the arcs' error moved into the
+//! free-surface vector, the law exact there), and the same tank stays at rest.
 //!
 //! Cost per particle: (points in a support) x (neighbours + 1) kernel evaluations, with
-//! about `pi resolution^2 (R_i / R_min)^2` points in 2D.
+//! about `pi resolution^2 (R_i / R_min)^2` points in 2D; the free-surface rule adds, per
+//! sphere point, a distance test against the neighbours until one holds it.
 
 use crate::domain::Domain;
 use crate::interface::{
@@ -114,7 +140,13 @@ struct Scratch<T, const D: usize> {
     radius2: Vec<f64>,
     w: Vec<f64>,
     g: Vec<Vector<D>>,
+    /// The supports that reach the current lattice line (the particle itself first).
+    active: Vec<usize>,
 }
+
+/// A support is left out of a lattice line or a face's disc when its squared distance to it
+/// passes its squared radius by this factor: far beyond round-off, so that it holds no point.
+const REACH_MARGIN: f64 = 1.0 + 1e-9;
 
 impl<T, const D: usize> Default for Scratch<T, D> {
     fn default() -> Self {
@@ -124,16 +156,20 @@ impl<T, const D: usize> Default for Scratch<T, D> {
             radius2: Vec::new(),
             w: Vec::new(),
             g: Vec::new(),
+            active: Vec::new(),
         }
     }
 }
 
 impl<T: Copy, const D: usize> Scratch<T, D> {
-    /// Evaluates every support at `q` (relative to the particle) and returns sigma.
+    /// Evaluates the supports `some` (in increasing order; the others hold no point here) at
+    /// `q` (relative to the particle) into `w` and `g`, and returns sigma: the other values
+    /// are left as they are, sigma adds the same non-zero terms in the same order as a sum
+    /// over all.
     #[inline(always)]
-    fn evaluate<S: SupportShape<D, Scaled = T>>(&mut self, q: &Vector<D>) -> f64 {
+    fn evaluate<S: SupportShape<D, Scaled = T>>(&mut self, q: &Vector<D>, some: &[usize]) -> f64 {
         let mut sigma = 0.0;
-        for k in 0..self.offset.len() {
+        for &k in some {
             let rel = q - self.offset[k];
             let r2 = rel.norm_squared();
             let (w, g) = if r2 < self.radius2[k] {
@@ -150,11 +186,83 @@ impl<T: Copy, const D: usize> Scratch<T, D> {
     }
 }
 
+/// A quadrature rule on the unit sphere of dimension `D` (the circle in 2D, the two points
+/// +-1 in 1D): unit directions with weights that add up to the sphere's measure. Every
+/// direction comes with its opposite and the same weight, so that the rule integrates the
+/// normal over the whole sphere to zero exactly.
+#[derive(Clone, Debug)]
+pub struct SphereRule<const D: usize> {
+    points: Vec<(Vector<D>, f64)>,
+}
+
+impl<const D: usize> SphereRule<D> {
+    /// The rule at angular step `step` (radians): in 2D `ceil(2 pi / step)` (made even) equal
+    /// arcs; in 3D `ceil(2 / step)` (even) bands of equal height in `z`, each cut into
+    /// `ceil(2 pi sqrt(1 - z^2) / step)` cells of equal longitude, so that every cell of a band
+    /// has the same area and the bands have equal areas (Archimedes).
+    pub fn new(step: f64) -> Self {
+        assert!(step > 0.0 && step.is_finite(), "sphere rule step {step}");
+        let mut points = Vec::new();
+        let mut pair = |n: Vector<D>, w: f64| {
+            points.push((n, w));
+            points.push((-n, w));
+        };
+        match D {
+            1 => pair(Vector::<D>::from_fn(|_, _| 1.0), 1.0),
+            2 => {
+                let half = (std::f64::consts::PI / step).ceil().max(1.0) as usize;
+                let w = std::f64::consts::PI / half as f64;
+                for k in 0..half {
+                    let t = (k as f64 + 0.5) * w;
+                    pair(Vector::<D>::from_fn(|a, _| [t.cos(), t.sin()][a]), w);
+                }
+            }
+            3 => {
+                let half = (1.0 / step).ceil().max(1.0) as usize;
+                let dz = 1.0 / half as f64;
+                for k in 0..half {
+                    let z = (k as f64 + 0.5) * dz;
+                    let rho = (1.0 - z * z).sqrt();
+                    let cells = (std::f64::consts::TAU * rho / step).ceil().max(3.0) as usize;
+                    let dphi = std::f64::consts::TAU / cells as f64;
+                    for c in 0..cells {
+                        let phi = (c as f64 + 0.5) * dphi;
+                        let n = [rho * phi.cos(), rho * phi.sin(), z];
+                        pair(Vector::<D>::from_fn(|a, _| n[a]), dz * dphi);
+                    }
+                }
+            }
+            _ => panic!("no sphere rule in {D} dimensions"),
+        }
+        Self { points }
+    }
+
+    /// The directions and their weights.
+    pub fn points(&self) -> &[(Vector<D>, f64)] {
+        &self.points
+    }
+}
+
+/// How the quadrature computes the free-surface vectors `beta_i^f` (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FreeSurface {
+    /// Left zero: the supports cover the domain.
+    None,
+    /// The normal integrated over the uncovered part of each support's sphere.
+    Arcs,
+    /// Where the arcs are not zero, the vector that closes the conservation law,
+    /// `-(sum_j beta_ij + beta_i^b)`.
+    Closed,
+}
+
 /// FVPM geometry by quadrature over a regular lattice (see the module doc).
 #[derive(Clone, Debug)]
 pub struct Quadrature<S: SupportShape<D>, const D: usize> {
     shape: S,
     resolution: usize,
+    free_surface: FreeSurface,
+    /// The rule of the free-surface vectors, when they are computed.
+    surface: Option<SphereRule<D>>,
     raw_fwd: Vec<Vector<D>>,
     raw_rev: Vec<Vector<D>>,
     scratch: Vec<Scratch<S::Scaled, D>>,
@@ -167,10 +275,20 @@ impl<S: SupportShape<D>, const D: usize> Quadrature<S, D> {
         Self {
             shape,
             resolution,
+            free_surface: FreeSurface::None,
+            surface: None,
             raw_fwd: Vec::new(),
             raw_rev: Vec::new(),
             scratch: Vec::new(),
         }
+    }
+    /// The same quadrature with the free-surface vectors `beta_i^f` computed as `mode` says
+    /// (see the module doc).
+    pub fn with_free_surface(mut self, mode: FreeSurface) -> Self {
+        self.free_surface = mode;
+        self.surface =
+            (mode != FreeSurface::None).then(|| SphereRule::new(1.0 / self.resolution as f64));
+        self
     }
     /// Lattice cells per smallest support radius.
     pub fn resolution(&self) -> usize {
@@ -198,19 +316,27 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
         self.raw_fwd.resize(m, Vector::<D>::zeros());
         self.raw_rev.resize(m, Vector::<D>::zeros());
         self.scratch.resize_with(leaf_count(n), Scratch::default);
-        let shape = &self.shape;
+        let (shape, surface) = (&self.shape, self.surface.as_ref());
         let pairs: &PairList<D> = &out.pairs;
         par_rows(
             &pairs.offsets,
             (
                 (PerEntry(&mut self.raw_fwd), PerEntry(&mut self.raw_rev)),
-                (PerRow(&mut out.volume), PerRow(&mut out.beta_wall)),
+                (
+                    PerRow(&mut out.volume),
+                    (PerRow(&mut out.beta_wall), PerRow(&mut out.beta_free)),
+                ),
             ),
             &mut self.scratch,
-            &|i, ((PerEntry(fwd), PerEntry(rev)), (PerRow(vol), PerRow(wall))), sc| {
+            &|i,
+              ((PerEntry(fwd), PerEntry(rev)), (PerRow(vol), (PerRow(wall), PerRow(free)))),
+              sc| {
                 let (v, b) = integrate_row(shape, domain, &lattice, s, pairs, i, fwd, rev, sc);
                 vol[0] = v;
                 wall[0] = b;
+                free[0] = surface.map_or(Vector::<D>::zeros(), |rule| {
+                    uncovered_normal(rule, domain, s, i, sc)
+                });
             },
         );
         finish_pairs(
@@ -221,7 +347,9 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
             &mut out.gamma_rev,
             &mut out.beta,
         );
-        out.beta_free.fill(Vector::<D>::zeros());
+        if self.surface.is_some() && self.free_surface == FreeSurface::Closed {
+            close_free_surface(out);
+        }
         Ok(())
     }
 }
@@ -260,7 +388,9 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
     fwd.fill(Vector::<D>::zeros());
     rev.fill(Vector::<D>::zeros());
 
-    // Volume lattice inside the support of i.
+    // Volume lattice inside the support of i, line by line along axis 0 (the order of the
+    // box's lexicographic sweep), each line evaluating only the supports that reach it:
+    // a support left out holds no point of the line, where it would add exact zeros.
     let mut first = [0i64; D];
     let mut last = [0i64; D];
     for a in 0..D {
@@ -268,25 +398,51 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
     }
     let r2 = ri * ri;
     let mut vol = 0.0;
-    for_each_index(first, last, |k| {
-        let q = Vector::<D>::from_fn(|a, _| lattice.coordinate(a, k[a]) - xi[a]);
-        if q.norm_squared() >= r2 {
+    let (mut line_first, mut line_last) = (first, last);
+    (line_first[0], line_last[0]) = (0, 0);
+    let mut active = std::mem::take(&mut sc.active);
+    for_each_index(line_first, line_last, |line| {
+        let across = (1..D)
+            .map(|a| (lattice.coordinate(a, line[a]) - xi[a]).powi(2))
+            .sum::<f64>();
+        if across >= r2 {
             return;
         }
-        let sigma = sc.evaluate::<S>(&q);
-        if !(sigma > 0.0) || sc.w[0] == 0.0 {
-            return;
-        }
-        let inv = 1.0 / sigma;
-        let psi_i = sc.w[0] * inv;
-        vol += psi_i;
-        let psi_over_sigma = psi_i * inv;
-        let gi = sc.g[0] * (inv * inv);
-        for k in 1..k_all {
-            fwd[k - 1] += sc.g[k] * psi_over_sigma;
-            rev[k - 1] += gi * sc.w[k];
+        let half = (r2 - across).sqrt();
+        active.clear();
+        active.push(0);
+        active.extend((1..k_all).filter(|&k| {
+            let o = &sc.offset[k];
+            let along = o[0] - o[0].clamp(-half, half);
+            let d2 = along * along
+                + (1..D)
+                    .map(|a| (o[a] - (lattice.coordinate(a, line[a]) - xi[a])).powi(2))
+                    .sum::<f64>();
+            d2 < sc.radius2[k] * REACH_MARGIN
+        }));
+        let mut k = *line;
+        for k0 in first[0]..=last[0] {
+            k[0] = k0;
+            let q = Vector::<D>::from_fn(|a, _| lattice.coordinate(a, k[a]) - xi[a]);
+            if q.norm_squared() >= r2 {
+                continue;
+            }
+            let sigma = sc.evaluate::<S>(&q, &active);
+            if !(sigma > 0.0) || sc.w[0] == 0.0 {
+                continue;
+            }
+            let inv = 1.0 / sigma;
+            let psi_i = sc.w[0] * inv;
+            vol += psi_i;
+            let psi_over_sigma = psi_i * inv;
+            let gi = sc.g[0] * (inv * inv);
+            for &k in &active[1..] {
+                fwd[k - 1] += sc.g[k] * psi_over_sigma;
+                rev[k - 1] += gi * sc.w[k];
+            }
         }
     });
+    sc.active = active;
     let cell = lattice.cell_measure();
     vol *= cell;
     for (f, r) in fwd.iter_mut().zip(rev.iter_mut()) {
@@ -306,6 +462,22 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
         let mut fl = last;
         (ff[a], fl[a]) = (0, 0);
         let face = cell / lattice.step[a];
+        // The supports that reach the disc the face cuts from the support of i.
+        let disc = (r2 - delta * delta).sqrt();
+        let mut active = std::mem::take(&mut sc.active);
+        active.clear();
+        active.push(0);
+        active.extend((1..sc.offset.len()).filter(|&k| {
+            let o = &sc.offset[k];
+            let normal = o[a] - delta;
+            let in_plane = (0..D)
+                .filter(|&b| b != a)
+                .map(|b| o[b] * o[b])
+                .sum::<f64>()
+                .sqrt();
+            let beyond = (in_plane - disc).max(0.0);
+            normal * normal + beyond * beyond < sc.radius2[k] * REACH_MARGIN
+        }));
         let mut sum = 0.0;
         for_each_index(ff, fl, |k| {
             let q = Vector::<D>::from_fn(|b, _| {
@@ -318,12 +490,50 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
             if q.norm_squared() >= r2 {
                 return;
             }
-            let sigma = sc.evaluate::<S>(&q);
+            let sigma = sc.evaluate::<S>(&q, &active);
             if sigma > 0.0 {
                 sum += sc.w[0] / sigma;
             }
         });
+        sc.active = active;
         wall += w.normal::<D>() * (sum * face);
     }
     (vol, wall)
+}
+
+/// `beta_i^f`: the integral of the outward normal over the part of the sphere of i that lies
+/// in the domain and in no neighbour's support (`sc` holds the neighbours' offsets and
+/// squared radii from [`integrate_row`]).
+fn uncovered_normal<T, const D: usize>(
+    rule: &SphereRule<D>,
+    domain: &Domain<D>,
+    s: Supports<'_, D>,
+    i: usize,
+    sc: &Scratch<T, D>,
+) -> Vector<D> {
+    let (xi, ri) = (s.x[i], s.radius[i]);
+    let measure = ri.powi(D as i32 - 1);
+    let mut free = Vector::<D>::zeros();
+    for (n, w) in rule.points() {
+        let q = n * ri;
+        let held = (1..sc.offset.len()).any(|k| (q - sc.offset[k]).norm_squared() < sc.radius2[k]);
+        if !held && domain.contains(&(xi + q)) {
+            free += n * (w * measure);
+        }
+    }
+    free
+}
+
+/// Where a particle's support reaches the free surface (its sampled `beta_i^f` is not zero),
+/// `beta_i^f = -(sum_j beta_ij + beta_i^b)`.
+fn close_free_surface<const D: usize>(out: &mut InterfaceVectors<D>) {
+    let (pairs, beta, wall) = (&out.pairs, &out.beta, &out.beta_wall);
+    sph_core::neighbours::par_gather(&mut out.beta_free, |i, bf| {
+        if bf.norm_squared() > 0.0 {
+            let sum = beta[pairs.row(i)]
+                .iter()
+                .fold(Vector::<D>::zeros(), |a, b| a + b);
+            *bf = -(sum + wall[i]);
+        }
+    });
 }

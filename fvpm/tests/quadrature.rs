@@ -5,8 +5,8 @@ mod common;
 
 use common::*;
 use fvpm::{
-    Domain, InterfaceGeometry, InterfaceVectors, KernelSupport, MollifiedTopHat, Quadrature,
-    SupportShape, Supports, TopHat,
+    Domain, FreeSurface, InterfaceGeometry, InterfaceVectors, KernelSupport, MollifiedTopHat,
+    Quadrature, SupportShape, Supports, TopHat,
 };
 use sph_core::kernel::WendlandC2;
 
@@ -267,4 +267,135 @@ fn three_dimensions() {
         );
         previous = rel;
     }
+}
+
+fn quadrature_with<const D: usize>(
+    resolution: usize,
+    mode: FreeSurface,
+    domain: &Domain<D>,
+    x: &[sph_core::Vector<D>],
+    radius: &[f64],
+) -> InterfaceVectors<D> {
+    let mut g = InterfaceVectors::new();
+    Quadrature::new(KernelSupport(WendlandC2), resolution)
+        .with_free_surface(mode)
+        .compute(domain, Supports { x, radius }, &mut g)
+        .unwrap();
+    g
+}
+
+/// The free-surface vectors of the quadrature (a jittered blob in a large box, so that the
+/// supports leave uncovered arcs). `Arcs` converge to the exact ones of the top-hat geometry:
+/// both are the integral of the normal over the uncovered arcs, which depend on the union of
+/// the supports only. `Closed` takes the vector that closes the conservation law wherever
+/// the arcs are not zero: the law holds to round-off there, and the residual left at the
+/// covered particles falls with the resolution. Without free-surface vectors the blob's
+/// edge keeps a residual of order one.
+#[test]
+fn free_surface_vectors_converge_to_the_exact_arcs_and_close_the_law() {
+    let domain = square(20, 20, 1.0, false);
+    let x: Vec<V2> = lattice(6, 6, 1.0, 0.15, 5)
+        .into_iter()
+        .map(|p| p + V2::new(7.0, 7.0))
+        .collect();
+    let radius = vec![1.3; x.len()];
+    let mut exact = InterfaceVectors::new();
+    TopHat::new()
+        .compute(
+            &domain,
+            Supports {
+                x: &x,
+                radius: &radius,
+            },
+            &mut exact,
+        )
+        .unwrap();
+    let scale = max_beta(&exact);
+    let plain = quadrature(KernelSupport(WendlandC2), 8, &domain, &x, &radius);
+    let open_residual = max_residual(&plain) / scale;
+    println!("without beta_f: residual / max |beta| {open_residual:.3e}");
+    assert!(open_residual > 0.1);
+    let (mut last_error, mut last_residual) = (f64::INFINITY, f64::INFINITY);
+    println!(
+        "resolution | arcs: max |beta_f - exact|, max residual | closed: residual at the \
+         surface, elsewhere (all / max |beta|)"
+    );
+    for resolution in [4, 16, 64] {
+        let arcs = quadrature_with(resolution, FreeSurface::Arcs, &domain, &x, &radius);
+        let error = arcs
+            .beta_free
+            .iter()
+            .zip(&exact.beta_free)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max)
+            / scale;
+        let closed = quadrature_with(resolution, FreeSurface::Closed, &domain, &x, &radius);
+        let (mut at_surface, mut covered) = (0.0f64, 0.0f64);
+        for i in 0..closed.len() {
+            let r = closed.conservation_residual(i).norm() / scale;
+            if arcs.beta_free[i] != V2::zeros() {
+                assert!(closed.beta_free[i] != V2::zeros());
+                at_surface = at_surface.max(r);
+            } else {
+                assert_eq!(closed.beta_free[i], V2::zeros());
+                covered = covered.max(r);
+            }
+        }
+        println!(
+            "  {resolution:3} | {error:.3e} {:.3e} | {at_surface:.1e} {covered:.3e}",
+            max_residual(&arcs) / scale
+        );
+        assert!(
+            error < 0.5 * last_error,
+            "{resolution}: {error} after {last_error}"
+        );
+        assert!(at_surface < 1e-13, "{resolution}: {at_surface}");
+        assert!(
+            covered < 0.5 * last_residual,
+            "{resolution}: {covered} after {last_residual}"
+        );
+        (last_error, last_residual) = (error, covered);
+    }
+    assert!(last_error < 0.02, "{last_error}");
+}
+
+/// Two spheres of radius r at distance d in 3D: the part of one sphere inside the other is
+/// the cap of half-angle a (cos a = d / 2r), whose normal integrates to pi r^2 sin^2 a along
+/// the axis, so the free-surface vector (`Arcs`) is minus that; an isolated sphere has none
+/// (the rule integrates the normal to zero). `Closed` closes the conservation law.
+#[test]
+fn free_surface_vector_of_two_spheres_is_minus_their_cap() {
+    type V3 = sph_core::Vector<3>;
+    let domain = Domain::<3>::new(V3::zeros(), V3::repeat(10.0), [false; 3]).unwrap();
+    let (r, d) = (1.0, 1.2);
+    let x = vec![
+        V3::new(4.0, 5.0, 5.0),
+        V3::new(4.0 + d, 5.0, 5.0),
+        V3::repeat(8.0),
+    ];
+    let radius = vec![r; 3];
+    let sin2 = 1.0 - (d / (2.0 * r)).powi(2);
+    let cap = std::f64::consts::PI * r * r * sin2;
+    let mut last = f64::INFINITY;
+    println!("resolution | arcs: beta_f(1) x / cap, residual / cap | closed: residual / cap");
+    for resolution in [4, 16, 64] {
+        let arcs = quadrature_with(resolution, FreeSurface::Arcs, &domain, &x, &radius);
+        assert!(arcs.beta_free[2].norm() < 1e-12, "{:?}", arcs.beta_free[2]);
+        let bf = arcs.beta_free[0];
+        let error = (bf - V3::new(-cap, 0.0, 0.0)).norm() / cap;
+        let closed = quadrature_with(resolution, FreeSurface::Closed, &domain, &x, &radius);
+        let closed_residual = (0..3)
+            .map(|i| closed.conservation_residual(i).norm())
+            .fold(0.0, f64::max)
+            / cap;
+        println!(
+            "  {resolution:3} | {:.6} {:.3e} | {closed_residual:.1e}",
+            bf[0] / cap,
+            arcs.conservation_residual(0).norm() / cap
+        );
+        assert!(error < 0.5 * last, "{resolution}: {error} after {last}");
+        assert!(closed_residual < 1e-13, "{resolution}: {closed_residual}");
+        last = error;
+    }
+    assert!(last < 0.01, "{last}");
 }

@@ -80,9 +80,8 @@ static INFO: CaseInfo = CaseInfo {
 };
 
 /// Why fvpm cannot run the case.
-pub const FVPM_UNSUPPORTED: &str = "fvpm's only 3D geometry (quadrature) computes no \
-     free-surface vectors, and its walls are the faces of the domain box: the case has a \
-     free surface and a box standing in the tank";
+pub const FVPM_UNSUPPORTED: &str = "fvpm's walls are the faces of the domain box, and the \
+     case has a box standing in the tank";
 
 /// The dam-break-3d case.
 pub struct DamBreak3d;

@@ -19,22 +19,12 @@ static INFO: CaseInfo = CaseInfo {
     metrics: &["pressure_linf", "max_velocity", "surface_drift"],
 };
 
-/// Why fvpm cannot run a 3D case with a free surface (its solver refuses the scene with the
-/// same reason).
-pub const FVPM_FREE_SURFACE_3D: &str = "fvpm's only 3D geometry (quadrature) computes no \
-     free-surface vectors, and the tank has a free surface (the top-hat geometry, which \
-     does, is 2D only)";
-
 /// The hydrostatic-3d case.
 pub struct Hydrostatic3d;
 
 impl Case<3> for Hydrostatic3d {
     fn info(&self) -> &'static CaseInfo {
         &INFO
-    }
-
-    fn unsupported(&self, variant: &str) -> Option<&'static str> {
-        (variant == "fvpm").then_some(FVPM_FREE_SURFACE_3D)
     }
 
     fn setup(&self, params: &Params, resolution: usize) -> Result<Setup<3>> {
