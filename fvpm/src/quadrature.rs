@@ -42,11 +42,12 @@
 //! at resolutions 4, 16 and 64 (the arcs themselves are within 0.22, 0.045 and 0.016 of the
 //! exact ones), all of it at the particles whose supports reach the surface: the covered ones
 //! of the same blob keep 2.2e-2, 7.7e-6 and 2.4e-8 (a walled box the supports cover:
-//! 1.5e-2, 3.1e-3 and 7.4e-4 at 4, 8 and 16). A residual is a force on a uniform state (`p + potential` is uniform at rest): the
-//! tank at rest (hydrostatic-3d N = 6) blew up at t = 0.60 s with the arcs. So the method
-//! takes [`FreeSurface::Closed`]: where a support reaches the free surface, `beta_i^f` is the
-//! vector that closes the law, `-(sum_j beta_ij + beta_i^b)` (the arcs' error moved into the
-//! free-surface vector, the law exact there), and the same tank stays at rest.
+//! 1.5e-2, 3.1e-3 and 7.4e-4 at 4, 8 and 16). A residual is a force on a uniform state
+//! (`p + potential` is uniform at rest): the tank at rest (hydrostatic-3d N = 6) blew up at
+//! t = 0.60 s with the arcs. So the method takes [`FreeSurface::Closed`]: where a support
+//! reaches the free surface, `beta_i^f` is the vector that closes the law,
+//! `-(sum_j beta_ij + beta_i^b)` (the arcs' error moved into the free-surface vector, the
+//! law exact there), and the same tank stays at rest.
 //!
 //! Cost per particle: (points in a support) x (neighbours + 1) kernel evaluations, with
 //! about `pi resolution^2 (R_i / R_min)^2` points in 2D; the free-surface rule adds, per

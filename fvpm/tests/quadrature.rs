@@ -133,13 +133,7 @@ fn converge_to_top_hat(jitter: f64) {
                 }
             }
         }
-        let e_wall = g
-            .beta_wall
-            .iter()
-            .zip(&e.beta_wall)
-            .map(|(p, q)| (p - q).norm())
-            .fold(0.0, f64::max)
-            / scale;
+        let e_wall = max_difference(&g.beta_wall, &e.beta_wall) / scale;
         let e_vol = g
             .volume
             .iter()
@@ -322,13 +316,7 @@ fn free_surface_vectors_converge_to_the_exact_arcs_and_close_the_law() {
     );
     for resolution in [4, 16, 64] {
         let arcs = quadrature_with(resolution, FreeSurface::Arcs, &domain, &x, &radius);
-        let error = arcs
-            .beta_free
-            .iter()
-            .zip(&exact.beta_free)
-            .map(|(p, q)| (p - q).norm())
-            .fold(0.0, f64::max)
-            / scale;
+        let error = max_difference(&arcs.beta_free, &exact.beta_free) / scale;
         let closed = quadrature_with(resolution, FreeSurface::Closed, &domain, &x, &radius);
         let (mut at_surface, mut covered) = (0.0f64, 0.0f64);
         for i in 0..closed.len() {

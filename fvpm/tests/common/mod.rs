@@ -58,6 +58,14 @@ pub fn max_residual(g: &InterfaceVectors<2>) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Largest `|a_i - b_i|` over two lists of vectors.
+pub fn max_difference(a: &[V2], b: &[V2]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).norm())
+        .fold(0.0, f64::max)
+}
+
 /// Largest `|beta_ij|`, the scale residuals are measured against.
 pub fn max_beta(g: &InterfaceVectors<2>) -> f64 {
     g.beta.iter().map(|b| b.norm()).fold(0.0, f64::max)
