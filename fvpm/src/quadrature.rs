@@ -251,8 +251,8 @@ pub enum FreeSurface {
     None,
     /// The normal integrated over the uncovered part of each support's sphere.
     Arcs,
-    /// Where the arcs are not zero, the vector that closes the conservation law,
-    /// `-(sum_j beta_ij + beta_i^b)`.
+    /// Where a support reaches the surface (a point of its sphere is uncovered), the vector
+    /// that closes the conservation law, `-(sum_j beta_ij + beta_i^b)`.
     Closed,
 }
 
@@ -264,6 +264,8 @@ pub struct Quadrature<S: SupportShape<D>, const D: usize> {
     free_surface: FreeSurface,
     /// The rule of the free-surface vectors, when they are computed.
     surface: Option<SphereRule<D>>,
+    /// Per particle: whether a point of its sphere is uncovered (it reaches the surface).
+    uncovered: Vec<bool>,
     raw_fwd: Vec<Vector<D>>,
     raw_rev: Vec<Vector<D>>,
     scratch: Vec<Scratch<S::Scaled, D>>,
@@ -278,6 +280,7 @@ impl<S: SupportShape<D>, const D: usize> Quadrature<S, D> {
             resolution,
             free_surface: FreeSurface::None,
             surface: None,
+            uncovered: Vec::new(),
             raw_fwd: Vec::new(),
             raw_rev: Vec::new(),
             scratch: Vec::new(),
@@ -317,6 +320,7 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
         self.raw_fwd.resize(m, Vector::<D>::zeros());
         self.raw_rev.resize(m, Vector::<D>::zeros());
         self.scratch.resize_with(leaf_count(n), Scratch::default);
+        self.uncovered.resize(n, false);
         let (shape, surface) = (&self.shape, self.surface.as_ref());
         let pairs: &PairList<D> = &out.pairs;
         par_rows(
@@ -325,17 +329,23 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
                 (PerEntry(&mut self.raw_fwd), PerEntry(&mut self.raw_rev)),
                 (
                     PerRow(&mut out.volume),
-                    (PerRow(&mut out.beta_wall), PerRow(&mut out.beta_free)),
+                    (
+                        PerRow(&mut out.beta_wall),
+                        (PerRow(&mut out.beta_free), PerRow(&mut self.uncovered)),
+                    ),
                 ),
             ),
             &mut self.scratch,
             &|i,
-              ((PerEntry(fwd), PerEntry(rev)), (PerRow(vol), (PerRow(wall), PerRow(free)))),
+              (
+                (PerEntry(fwd), PerEntry(rev)),
+                (PerRow(vol), (PerRow(wall), (PerRow(free), PerRow(open)))),
+            ),
               sc| {
                 let (v, b) = integrate_row(shape, domain, &lattice, s, pairs, i, fwd, rev, sc);
                 vol[0] = v;
                 wall[0] = b;
-                free[0] = surface.map_or(Vector::<D>::zeros(), |rule| {
+                (free[0], open[0]) = surface.map_or((Vector::<D>::zeros(), false), |rule| {
                     uncovered_normal(rule, domain, s, i, sc)
                 });
             },
@@ -349,7 +359,7 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
             &mut out.beta,
         );
         if self.surface.is_some() && self.free_surface == FreeSurface::Closed {
-            close_free_surface(out);
+            close_free_surface(out, &self.uncovered);
         }
         Ok(())
     }
@@ -504,33 +514,34 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
 
 /// `beta_i^f`: the integral of the outward normal over the part of the sphere of i that lies
 /// in the domain and in no neighbour's support (`sc` holds the neighbours' offsets and
-/// squared radii from [`integrate_row`]).
+/// squared radii from [`integrate_row`]), and whether any point of the sphere is there.
 fn uncovered_normal<T, const D: usize>(
     rule: &SphereRule<D>,
     domain: &Domain<D>,
     s: Supports<'_, D>,
     i: usize,
     sc: &Scratch<T, D>,
-) -> Vector<D> {
+) -> (Vector<D>, bool) {
     let (xi, ri) = (s.x[i], s.radius[i]);
     let measure = ri.powi(D as i32 - 1);
-    let mut free = Vector::<D>::zeros();
+    let (mut free, mut any) = (Vector::<D>::zeros(), false);
     for (n, w) in rule.points() {
         let q = n * ri;
         let held = (1..sc.offset.len()).any(|k| (q - sc.offset[k]).norm_squared() < sc.radius2[k]);
         if !held && domain.contains(&(xi + q)) {
             free += n * (w * measure);
+            any = true;
         }
     }
-    free
+    (free, any)
 }
 
-/// Where a particle's support reaches the free surface (its sampled `beta_i^f` is not zero),
-/// `beta_i^f = -(sum_j beta_ij + beta_i^b)`.
-fn close_free_surface<const D: usize>(out: &mut InterfaceVectors<D>) {
+/// Where a particle's support reaches the free surface (`uncovered`: a point of its sphere
+/// is in the domain and in no other support), `beta_i^f = -(sum_j beta_ij + beta_i^b)`.
+fn close_free_surface<const D: usize>(out: &mut InterfaceVectors<D>, uncovered: &[bool]) {
     let (pairs, beta, wall) = (&out.pairs, &out.beta, &out.beta_wall);
     sph_core::neighbours::par_gather(&mut out.beta_free, |i, bf| {
-        if bf.norm_squared() > 0.0 {
+        if uncovered[i] {
             let sum = beta[pairs.row(i)]
                 .iter()
                 .fold(Vector::<D>::zeros(), |a, b| a + b);
