@@ -6,7 +6,7 @@ mod common;
 use common::*;
 use fvpm::{
     Domain, FreeSurface, InterfaceGeometry, InterfaceVectors, KernelSupport, MollifiedTopHat,
-    Quadrature, SupportShape, Supports, TopHat,
+    Quadrature, SupportShape, Supports,
 };
 use sph_core::kernel::WendlandC2;
 
@@ -101,21 +101,7 @@ fn converge_to_top_hat(jitter: f64) {
     let domain = square(n, n, 1.0, false);
     let x = lattice(n, n, 1.0, jitter, 17);
     let r = 1.3;
-    let exact = |radius: f64| {
-        let mut g = InterfaceVectors::new();
-        let radius = vec![radius; x.len()];
-        TopHat::new()
-            .compute(
-                &domain,
-                Supports {
-                    x: &x,
-                    radius: &radius,
-                },
-                &mut g,
-            )
-            .unwrap();
-        g
-    };
+    let exact = |radius: f64| top_hat(&domain, &x, &vec![radius; x.len()]);
     // Errors over the union of both pair lists (a pair missing from one has beta = 0).
     let errors = |g: &InterfaceVectors<2>, e: &InterfaceVectors<2>| {
         let scale = max_beta(e);
@@ -282,7 +268,8 @@ fn quadrature_with<const D: usize>(
 /// supports leave uncovered arcs). `Arcs` converge to the exact ones of the top-hat geometry:
 /// both are the integral of the normal over the uncovered arcs, which depend on the union of
 /// the supports only. `Closed` takes the vector that closes the conservation law wherever
-/// the arcs are not zero: the law holds to round-off there, and the residual left at the
+/// a point of a support's sphere is uncovered (the particles whose arcs are not zero): the
+/// law holds to round-off there, and the residual left at the
 /// covered particles falls with the resolution. Without free-surface vectors the blob's
 /// edge keeps a residual of order one.
 #[test]
@@ -293,17 +280,7 @@ fn free_surface_vectors_converge_to_the_exact_arcs_and_close_the_law() {
         .map(|p| p + V2::new(7.0, 7.0))
         .collect();
     let radius = vec![1.3; x.len()];
-    let mut exact = InterfaceVectors::new();
-    TopHat::new()
-        .compute(
-            &domain,
-            Supports {
-                x: &x,
-                radius: &radius,
-            },
-            &mut exact,
-        )
-        .unwrap();
+    let exact = top_hat(&domain, &x, &radius);
     let scale = max_beta(&exact);
     let plain = quadrature(KernelSupport(WendlandC2), 8, &domain, &x, &radius);
     let open_residual = max_residual(&plain) / scale;

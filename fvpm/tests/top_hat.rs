@@ -4,16 +4,8 @@
 mod common;
 
 use common::*;
-use fvpm::{Domain, GeometryError, InterfaceGeometry, InterfaceVectors, Supports, TopHat};
+use fvpm::{GeometryError, InterfaceGeometry, InterfaceVectors, Supports, TopHat};
 use std::f64::consts::FRAC_PI_4;
-
-fn exact(domain: &Domain<2>, x: &[V2], radius: &[f64]) -> InterfaceVectors<2> {
-    let mut g = InterfaceVectors::new();
-    TopHat::new()
-        .compute(domain, Supports { x, radius }, &mut g)
-        .unwrap();
-    g
-}
 
 /// Square lattice of spacing 1 with R = 0.8: each circle meets its 4 axis and 4 diagonal
 /// neighbours (next ones are 2 > 2R away). With a = acos(1 / 2R), b = acos(1 / (sqrt 2 R))
@@ -37,7 +29,7 @@ fn square_lattice_matches_the_closed_form() {
     let n = 8;
     let domain = square(n, n, 1.0, true);
     let x = lattice(n, n, 1.0, 0.0, 1);
-    let g = exact(&domain, &x, &vec![r; x.len()]);
+    let g = top_hat(&domain, &x, &vec![r; x.len()]);
     let mut worst: f64 = 0.0;
     for i in 0..x.len() {
         assert_eq!(g.pairs.row(i).len(), 8, "particle {i}");
@@ -65,7 +57,7 @@ fn conservation_holds_to_round_off_on_regular_and_jittered_lattices() {
         for jitter in [0.0, 0.1, 0.2] {
             let domain = square(n, n, 1.0, periodic);
             let x = lattice(n, n, 1.0, jitter, 7);
-            let g = exact(&domain, &x, &vec![1.5; x.len()]);
+            let g = top_hat(&domain, &x, &vec![1.5; x.len()]);
             let rel = max_residual(&g) / max_beta(&g);
             let area: f64 = g.volume.iter().sum();
             println!(
@@ -102,7 +94,7 @@ fn different_radii_keep_conservation_and_volume() {
     for (label, radius) in [("radii in [1, 2)", &drawn), ("radii 0.7 / 2.2", &checker)] {
         for periodic in [true, false] {
             let domain = square(n, n, 1.0, periodic);
-            let g = exact(&domain, &x, radius);
+            let g = top_hat(&domain, &x, radius);
             let rel = max_residual(&g) / max_beta(&g);
             let area: f64 = g.volume.iter().sum();
             println!(
@@ -131,13 +123,13 @@ fn free_surface_closes_the_law_and_two_discs_have_the_union_area() {
         .into_iter()
         .map(|p| p + V2::new(7.0, 7.0))
         .collect();
-    let g = exact(&domain, &x, &vec![1.3; x.len()]);
+    let g = top_hat(&domain, &x, &vec![1.3; x.len()]);
     assert!(max_residual(&g) < 1e-12 * max_beta(&g));
     assert!(g.beta_free.iter().any(|b| b.norm() > 0.1));
 
     let (r, d) = (1.0, 1.2);
     let x = vec![V2::new(5.0, 5.0), V2::new(5.0 + d, 5.0)];
-    let g = exact(&domain, &x, &[r, r]);
+    let g = top_hat(&domain, &x, &[r, r]);
     let half = (d / (2.0 * r)).acos();
     let lens = 2.0 * r * r * half - 0.5 * d * (4.0 * r * r - d * d).sqrt();
     let want = std::f64::consts::PI * r * r - 0.5 * lens;
@@ -158,7 +150,7 @@ fn volume_rate_matches_a_finite_difference() {
         .iter()
         .map(|_| V2::new(rng.symmetric(), rng.symmetric()))
         .collect();
-    let g = exact(&domain, &x, &radius);
+    let g = top_hat(&domain, &x, &radius);
     let mut rate = vec![0.0; x.len()];
     g.volume_rate(&v, &mut rate);
     let eps = 1e-6;
@@ -168,7 +160,7 @@ fn volume_rate_matches_a_finite_difference() {
             .zip(&v)
             .map(|(p, u)| p + u * (sign * eps))
             .collect();
-        exact(&domain, &y, &radius).volume
+        top_hat(&domain, &y, &radius).volume
     };
     let (plus, minus) = (shifted(1.0), shifted(-1.0));
     let mut worst: f64 = 0.0;
@@ -208,7 +200,7 @@ fn vectors_without_volumes_are_identical() {
         let domain = square(n, n, 1.0, periodic);
         let x = lattice(n, n, 1.0, 0.2, 3);
         let radius = vec![1.2; x.len()];
-        let with = exact(&domain, &x, &radius);
+        let with = top_hat(&domain, &x, &radius);
         let mut without = InterfaceVectors::new();
         let mut method = TopHat::new();
         method.set_volumes(false);

@@ -1,7 +1,7 @@
 //! Shared helpers of the geometry tests: a tiny LCG, jittered lattices, residual norms.
 #![allow(dead_code)]
 
-use fvpm::{Domain, InterfaceVectors};
+use fvpm::{Domain, InterfaceGeometry, InterfaceVectors, Supports, TopHat};
 use sph_core::Vector;
 
 pub type V2 = Vector<2>;
@@ -80,4 +80,13 @@ pub fn assert_antisymmetric(g: &InterfaceVectors<2>) {
         assert_eq!(g.gamma[e], g.gamma_rev[m], "entry {e}");
         assert_eq!(g.pairs.mirror[m] as usize, e);
     }
+}
+
+/// The exact top-hat geometry of discs of `radius` at `x` in `domain`.
+pub fn top_hat(domain: &Domain<2>, x: &[V2], radius: &[f64]) -> InterfaceVectors<2> {
+    let mut g = InterfaceVectors::new();
+    TopHat::new()
+        .compute(domain, Supports { x, radius }, &mut g)
+        .unwrap();
+    g
 }
