@@ -223,9 +223,10 @@ impl<K: KernelShape, const D: usize> NodePass<'_, K, D> {
         });
     }
 
-    /// Scales the particle velocity towards a face by the distance to it over the support
-    /// radius (below one radius), so that no particle centre reaches a wall: a particle at the
-    /// wall moves along it. The fluxes carry the difference to the flow velocity (ALE).
+    /// Scales the particle velocity towards a face (of the box or of an obstacle, the
+    /// component towards its nearest point) by the distance to it over the support radius
+    /// (below one radius), so that no particle centre reaches a wall: a particle at the wall
+    /// moves along it. The fluxes carry the difference to the flow velocity (ALE).
     #[inline(always)]
     fn slow_towards_faces(&self, x: &Vector<D>, v0: &mut Vector<D>) {
         let d = &self.walls.domain;
@@ -239,6 +240,13 @@ impl<K: KernelShape, const D: usize> NodePass<'_, K, D> {
             let gap = if upper { hi[a] - x[a] } else { x[a] - lo[a] };
             if gap < self.face_slowdown {
                 v0[a] *= (gap / self.face_slowdown).max(0.0);
+            }
+        }
+        for o in d.obstacles() {
+            let (n, gap) = o.away(x);
+            let towards = v0.dot(&n);
+            if gap < self.face_slowdown && towards < 0.0 {
+                *v0 -= n * (towards * (1.0 - gap / self.face_slowdown));
             }
         }
     }
@@ -285,6 +293,12 @@ impl<K: KernelShape, const D: usize> NodePass<'_, K, D> {
                 || (hi[a] - x[a] < support && !d.is_open(a, true))
             {
                 shift[a] = 0.0;
+            }
+        }
+        for o in d.obstacles() {
+            let (n, gap) = o.away(&x);
+            if gap < support {
+                shift -= n * shift.dot(&n);
             }
         }
         cap_length(shift, self.max_correction)
@@ -436,30 +450,57 @@ impl<const D: usize> FluxPass<'_, D> {
         }
     }
 
-    /// The momentum the box faces give particle i: the star pressure of the partial Riemann
-    /// problem against the mirror state, and the wall shear on no-slip walls.
+    /// The momentum the walls give particle i (the box faces, then the obstacle faces its
+    /// support meets): per face, the star pressure of the partial Riemann problem against
+    /// the mirror state, and the wall shear on no-slip walls.
     #[inline(always)]
     fn wall_momentum(&self, i: usize, me: &Node<D>) -> Vector<D> {
         let bw = self.geometry.beta_wall[i];
         let mut dq = Vector::<D>::zeros();
-        if bw.norm_squared() == 0.0 {
-            return dq;
-        }
-        let periodic = self.walls.domain.periodic();
-        for a in (0..D).filter(|&a| !periodic[a] && bw[a] != 0.0) {
-            let (area, sign) = (bw[a].abs(), bw[a].signum());
-            let face = self.walls.face_position(a, bw[a]);
-            let offset = face - self.x[i][a];
-            let p_star = me.face_pressure(self.riemann, self.eos, self.gravity[a], a, offset, sign);
-            let mut at_face = self.x[i];
-            at_face[a] = face;
-            dq[a] -= sign * area * (p_star + self.potential(&at_face));
-            if self.nu > 0.0 && self.no_slip {
-                let mut dv = self.walls.face_velocity(a, bw[a]) - me.v;
-                dv[a] = 0.0;
-                let d = offset.abs().max(self.min_wall_distance);
-                dq += dv * (self.nu * me.rho * area / d);
+        if bw.norm_squared() > 0.0 {
+            let periodic = self.walls.domain.periodic();
+            for a in (0..D).filter(|&a| !periodic[a] && bw[a] != 0.0) {
+                let face = self.walls.face_position(a, bw[a]);
+                let velocity = self.walls.face_velocity(a, bw[a]);
+                dq += self.face_momentum(i, me, a, bw[a].signum(), bw[a].abs(), face, velocity);
             }
+        }
+        if let Some(faces) = self.geometry.obstacle.get(i) {
+            let solid = self.walls.domain.obstacle_faces();
+            for (n, area) in faces.iter() {
+                let f = &solid[n];
+                let still = Vector::<D>::zeros();
+                dq += self.face_momentum(i, me, f.axis, f.sign(), area, f.position, still);
+            }
+        }
+        dq
+    }
+
+    /// The momentum of one wall face normal to axis `a` at `face`, its normal out of the
+    /// fluid `sign e_a`, with `int psi_i dS = area` and tangential velocity `velocity`.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn face_momentum(
+        &self,
+        i: usize,
+        me: &Node<D>,
+        a: usize,
+        sign: f64,
+        area: f64,
+        face: f64,
+        velocity: Vector<D>,
+    ) -> Vector<D> {
+        let mut dq = Vector::<D>::zeros();
+        let offset = face - self.x[i][a];
+        let p_star = me.face_pressure(self.riemann, self.eos, self.gravity[a], a, offset, sign);
+        let mut at_face = self.x[i];
+        at_face[a] = face;
+        dq[a] -= sign * area * (p_star + self.potential(&at_face));
+        if self.nu > 0.0 && self.no_slip {
+            let mut dv = velocity - me.v;
+            dv[a] = 0.0;
+            let d = offset.abs().max(self.min_wall_distance);
+            dq += dv * (self.nu * me.rho * area / d);
         }
         dq
     }

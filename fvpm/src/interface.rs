@@ -80,6 +80,18 @@ pub enum GeometryError {
         /// Its position.
         position: Vec<f64>,
     },
+    /// A support meets more obstacle faces than [`FACES_PER_SUPPORT`].
+    #[error("the support of particle {particle} meets more than {FACES_PER_SUPPORT} obstacle faces: obstacles closer together than a support")]
+    TooManyFaces {
+        /// Particle index.
+        particle: usize,
+    },
+    /// The geometry method cannot cut supports by obstacles.
+    #[error("the {method} geometry takes no obstacles; use geometry=quadrature")]
+    NoObstacles {
+        /// The method's name.
+        method: &'static str,
+    },
     /// Two particles with the same centre and radius: their supports coincide and the
     /// top-hat partition of unity is not defined on the common circle.
     #[error("particles {first} and {second} have coincident supports")]
@@ -128,7 +140,10 @@ impl<const D: usize> Supports<'_, D> {
             }
         }
         for (i, x) in self.x.iter().enumerate() {
-            if !x.iter().all(|c| c.is_finite()) || !domain.contains_wrapped(x) {
+            if !x.iter().all(|c| c.is_finite())
+                || !domain.contains_wrapped(x)
+                || domain.obstacle_holding(x).is_some()
+            {
                 return Err(GeometryError::OutsideDomain {
                     particle: i,
                     position: x.iter().copied().collect(),
@@ -316,6 +331,45 @@ pub struct InterfaceVectors<const D: usize> {
     /// Free-surface boundary vector `beta_i^f` per particle (zero where the support is
     /// covered; the quadrature leaves it zero).
     pub beta_free: Vec<Vector<D>>,
+    /// Per particle, the obstacle faces its support meets and `int psi_i dS` over each
+    /// (empty when the domain has no obstacles).
+    pub obstacle: Vec<FaceAreas>,
+    /// Per particle, the boundary vector of the obstacle faces, `sum_f int psi_i n_f dS`
+    /// (empty when the domain has no obstacles).
+    pub beta_obstacle: Vec<Vector<D>>,
+}
+
+/// The most obstacle faces one support may meet (a support at a box's corner meets three in
+/// 3D; more means obstacles closer together than a support).
+pub const FACES_PER_SUPPORT: usize = 6;
+
+/// The obstacle faces one support meets: the index of each face in
+/// [`Domain::obstacle_faces`] and `int psi_i dS` over it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FaceAreas {
+    len: u8,
+    face: [u32; FACES_PER_SUPPORT],
+    area: [f64; FACES_PER_SUPPORT],
+}
+
+impl FaceAreas {
+    /// Adds a face; false when [`FACES_PER_SUPPORT`] are held already.
+    #[inline(always)]
+    pub fn push(&mut self, face: usize, area: f64) -> bool {
+        let n = usize::from(self.len);
+        if n == FACES_PER_SUPPORT {
+            return false;
+        }
+        self.face[n] = face as u32;
+        self.area[n] = area;
+        self.len += 1;
+        true
+    }
+    /// The faces and their areas `int psi_i dS`.
+    #[inline(always)]
+    pub fn iter(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        (0..usize::from(self.len)).map(|k| (self.face[k] as usize, self.area[k]))
+    }
 }
 
 impl<const D: usize> InterfaceVectors<D> {
@@ -344,9 +398,27 @@ impl<const D: usize> InterfaceVectors<D> {
         self.volume.resize(n, 0.0);
         self.beta_wall.resize(n, z);
         self.beta_free.resize(n, z);
+        self.obstacle.clear();
+        self.beta_obstacle.clear();
         self.gamma.resize(m, z);
         self.gamma_rev.resize(m, z);
         self.beta.resize(m, z);
+    }
+
+    /// Sizes the per-particle obstacle arrays (emptied for a domain without obstacles).
+    pub(crate) fn resize_obstacles(&mut self, obstacles: bool) {
+        let n = if obstacles { self.pairs.len() } else { 0 };
+        self.obstacle.resize(n, FaceAreas::default());
+        self.beta_obstacle.resize(n, Vector::<D>::zeros());
+    }
+
+    /// The boundary vector of the walls, `beta_i^b`: the box faces' and the obstacles'.
+    #[inline(always)]
+    pub fn boundary(&self, i: usize) -> Vector<D> {
+        match self.beta_obstacle.get(i) {
+            Some(b) => self.beta_wall[i] + b,
+            None => self.beta_wall[i],
+        }
     }
 
     /// `sum_j beta_ij + beta_i^b + beta_i^f`: zero by the geometric conservation law.
@@ -354,7 +426,7 @@ impl<const D: usize> InterfaceVectors<D> {
         let sum = self.beta[self.pairs.row(i)]
             .iter()
             .fold(Vector::<D>::zeros(), |a, b| a + b);
-        sum + self.beta_wall[i] + self.beta_free[i]
+        sum + self.boundary(i) + self.beta_free[i]
     }
 
     /// `dV_i/dt = sum_j (Gamma_ij . v_j - Gamma_ji . v_i) + beta_i^f . v_i` for particle

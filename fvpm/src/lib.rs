@@ -6,18 +6,18 @@
 //!   (exact top-hat arcs in 2D, quadrature of any kernel in any dimension).
 //! - The solver ([`Fvpm`], built by [`new_solver`]): Riemann fluxes through `beta_ij`
 //!   (`sph_core::riemann`) with MUSCL reconstruction of the velocity, viscous fluxes, walls as
-//!   boundary fluxes through the box faces, a free surface, well-balanced gravity; particles
-//!   Lagrangian, fixed, or Lagrangian with a correction velocity; SSP-RK3 or RK2 with the
-//!   geometry fixed at each step's midpoint. Options are declared in [`OPTIONS`].
+//!   boundary fluxes through the box faces and the faces of box obstacles, a free surface,
+//!   well-balanced gravity; particles Lagrangian, fixed, or Lagrangian with a correction
+//!   velocity; SSP-RK3 or RK2 with the geometry fixed at each step's midpoint. Options are declared in [`OPTIONS`].
 //!
 //! | module | holds |
 //! |---|---|
 //! | [`method`] | the state on the sph-core frame, construction, one step |
 //! | [`fluxes`] | the particle pass (gradients, particle velocity) and the flux pass |
-//! | [`walls`] | the box faces of a scene's walls and their velocities |
+//! | [`walls`] | the box faces of a scene's walls, their velocities, the box obstacles |
 //! | [`options`] | the `--opt` options |
 //! | [`interface`] | definitions, the result [`InterfaceVectors`] (structure of arrays on a CSR pair list), the trait |
-//! | [`domain`] | the box domain: periodic or walled axes |
+//! | [`domain`] | the box domain: periodic or walled axes, fixed box obstacles |
 //! | [`quadrature`] | the geometry by lattice quadrature, any smooth support, any dimension |
 //! | [`top_hat`] | the exact geometry of top-hat supports in 2D (arcs of circles) |
 //! | [`support`] | support functions for the quadrature (sph-core kernels, mollified top-hat) |
@@ -59,8 +59,10 @@ pub mod walls;
 #[cfg(test)]
 mod tests;
 
-pub use domain::{Domain, Wall};
-pub use interface::{GeometryError, InterfaceGeometry, InterfaceVectors, PairList, Supports};
+pub use domain::{Domain, Obstacle, ObstacleFace, Wall};
+pub use interface::{
+    FaceAreas, GeometryError, InterfaceGeometry, InterfaceVectors, PairList, Supports,
+};
 pub use method::{Fvpm, FvpmSolver};
 pub use options::{FvpmOptions, GeometryChoice, Motion, OPTIONS};
 pub use quadrature::{FreeSurface, Quadrature, SphereRule};

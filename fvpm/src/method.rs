@@ -112,6 +112,21 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
     /// Builds the solver with parsed options.
     pub fn build(scene: &Scene<D>, opts: FvpmOptions) -> Result<FvpmSolver<K, D>, SolverError> {
         let walls = BoxWalls::from_scene(scene)?;
+        let radius = opts.radius * scene.dx;
+        for o in walls.domain.obstacles() {
+            if let Some(a) = (0..D).find(|&a| o.max[a] - o.min[a] < radius) {
+                return Err(SolverError::Unsupported(format!(
+                    "fvpm: scene '{}': the obstacle [{:?}, {:?}] is {:e} m thick on axis {a}, \
+                     less than the support radius {radius:e} m (radius = {} dx): supports would \
+                     meet through it; make it thicker or dx smaller",
+                    scene.name,
+                    o.min.as_slice(),
+                    o.max.as_slice(),
+                    o.max[a] - o.min[a],
+                    opts.radius
+                )));
+            }
+        }
         // The frame's kernel reaches as far as the pairs (R_i + R_j): the correction velocity.
         // Fixed particles never need the frame's cell list rebuilt: a skin keeps it (a moving
         // cloud is re-sorted every step, its geometry being recomputed anyway).
@@ -178,6 +193,7 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
         };
         let (lo, hi) = (self.walls.domain.min(), self.walls.domain.max());
         let periodic = self.walls.domain.periodic();
+        let domain = &self.walls.domain;
         let spec = frame.fluid_list.spec();
         let nodes = &self.nodes;
         self.x_geometry.clear();
@@ -193,7 +209,7 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
             for a in (0..D).filter(|&a| !periodic[a]) {
                 y[a] = y[a].clamp(lo[a], hi[a]);
             }
-            y
+            domain.out_of_obstacles(&y)
         }));
         self.radius.resize(f.len(), self.opts.radius * frame.dx);
         let supports = Supports {
@@ -219,9 +235,13 @@ impl<K: KernelShape, const D: usize> Fvpm<K, D> {
         let g = &self.geometry;
         self.cell_width = (0..g.len())
             .map(|i| {
-                let perimeter: f64 = g.beta[g.pairs.row(i)].iter().map(|b| b.norm()).sum::<f64>()
-                    + g.beta_wall[i].norm()
-                    + g.beta_free[i].norm();
+                let mut perimeter: f64 =
+                    g.beta[g.pairs.row(i)].iter().map(|b| b.norm()).sum::<f64>()
+                        + g.beta_wall[i].norm()
+                        + g.beta_free[i].norm();
+                if let Some(faces) = g.obstacle.get(i) {
+                    perimeter += faces.iter().map(|(_, area)| area).sum::<f64>();
+                }
                 2.0 * volume[i] / perimeter
             })
             .fold(f64::INFINITY, f64::min);
@@ -463,8 +483,7 @@ impl<K: KernelShape, const D: usize> Method<K, D> for Fvpm<K, D> {
     /// of its partial Riemann problem against the face ([`Node::face_pressure`], the pressure
     /// of its wall flux). `None` while no support covers the point.
     fn wall_pressure(&self, frame: &Frame<K, D>, x: &Vector<D>) -> Option<f64> {
-        let (axis, sign) = self.walls.nearest_face(x)?;
-        let face = self.walls.face_position(axis, sign);
+        let (axis, sign, face) = self.walls.nearest_face(x)?;
         let radius = self.opts.radius * frame.dx;
         let top_hat = self.opts.geometry == GeometryChoice::TopHat;
         let support = sph_core::Kernel::<K, D>::new(radius / K::SUPPORT);

@@ -45,7 +45,8 @@ sph_core::choice_str!(Motion);
 /// How the interface vectors are computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GeometryChoice {
-    /// Top-hat supports, exact, in 2D; quadrature of the kernel support otherwise.
+    /// Top-hat supports, exact, in 2D without obstacles; quadrature of the kernel support
+    /// otherwise.
     Auto,
     /// Top-hat supports, exact (2D only; Quinlan, Lobovsky & Nestor 2014).
     TopHat,
@@ -58,7 +59,7 @@ impl Choice for GeometryChoice {
         (
             "auto",
             GeometryChoice::Auto,
-            "top-hat in 2D, quadrature otherwise",
+            "top-hat in 2D without obstacles, quadrature otherwise",
         ),
         (
             "top-hat",
@@ -244,6 +245,10 @@ impl FvpmOptions {
         )?;
         opts.finish()?;
         o.geometry = match (o.geometry, D) {
+            // The exact arcs are those of circles cut by the box faces only.
+            (GeometryChoice::Auto, 2) if crate::walls::has_obstacles(scene) => {
+                GeometryChoice::Quadrature
+            }
             (GeometryChoice::Auto, 2) => GeometryChoice::TopHat,
             (GeometryChoice::Auto, _) => GeometryChoice::Quadrature,
             (GeometryChoice::TopHat, d) if d != 2 => {

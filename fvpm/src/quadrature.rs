@@ -15,6 +15,14 @@
 //!   `w psi_j grad W_i / sigma` (its estimate of `Gamma_ji`),
 //! - `beta_i^b` the face term `w_f psi_i n` on the wall points inside its support.
 //!
+//! Obstacles (fixed boxes in the domain, [`Domain::obstacles`]) cut the lattice: on each axis
+//! the box is split at the obstacles' faces into segments, each tiled by its own uniform
+//! cells, so that an obstacle is a block of whole cells, which hold no point, and its faces
+//! in the fluid are tiled by cell faces, whose centres give `int psi_i dS` per face
+//! (`InterfaceVectors::obstacle`); the part of a box wall an obstacle stands on is no face.
+//! A cell's measure is then its own (the product of its widths). Without obstacles the
+//! lattice is uniform and every cell weight is exactly one.
+//!
 //! Particles i and j visit the same points of their common support, so their two estimates
 //! of `Gamma_ij` differ by round-off only (sigma is summed in another order); the stored
 //! `Gamma_ij` is their mean, which makes `beta_ij = -beta_ji` exact. Since `sum_i psi_i = 1`
@@ -55,19 +63,28 @@
 
 use crate::domain::Domain;
 use crate::interface::{
-    finish_pairs, GeometryError, InterfaceGeometry, InterfaceVectors, PairList, Supports,
+    finish_pairs, FaceAreas, GeometryError, InterfaceGeometry, InterfaceVectors, PairList, Supports,
 };
 use crate::rows::{leaf_count, par_rows, PerEntry, PerRow};
 use crate::support::SupportShape;
 use sph_core::Vector;
 
-/// The quadrature lattice: cell centres `origin + (k + 1/2) step`.
-#[derive(Clone, Copy, Debug)]
+/// The quadrature lattice: cell centres `origin + (k + 1/2) step`, uniform on each axis; in
+/// a domain with obstacles, each axis is cut at the obstacles' faces into segments, each
+/// tiled by its own uniform cells (`centre` and `width` tabulated), so that the obstacles'
+/// faces lie on cell faces too and every cell is wholly fluid or wholly solid.
+#[derive(Clone, Debug)]
 struct Lattice<const D: usize> {
     origin: Vector<D>,
     step: Vector<D>,
     cells: [i64; D],
     periodic: [bool; D],
+    /// Per axis the cell centres of a cut lattice (empty: uniform).
+    centre: [Vec<f64>; D],
+    /// Per axis the cell widths of a cut lattice.
+    width: [Vec<f64>; D],
+    /// Per obstacle its cells, `[first, last]` per axis.
+    solid: Vec<[(i64, i64); D]>,
 }
 
 impl<const D: usize> Lattice<D> {
@@ -79,16 +96,62 @@ impl<const D: usize> Lattice<D> {
             cells[a] = ((len[a] / target_step).ceil() as i64).max(1);
             step[a] = len[a] / cells[a] as f64;
         }
-        Self {
+        let mut lattice = Self {
             origin: domain.min(),
             step,
             cells,
             periodic: domain.periodic(),
+            centre: std::array::from_fn(|_| Vec::new()),
+            width: std::array::from_fn(|_| Vec::new()),
+            solid: Vec::new(),
+        };
+        if domain.obstacles().is_empty() {
+            return lattice;
         }
+        let tie = domain.tie();
+        for a in 0..D {
+            let (lo, hi) = (domain.min()[a], domain.max()[a]);
+            let mut cuts: Vec<f64> = domain
+                .obstacles()
+                .iter()
+                .flat_map(|o| [o.min[a], o.max[a]])
+                .filter(|&c| c > lo + tie && c < hi - tie)
+                .collect();
+            cuts.push(lo);
+            cuts.push(hi);
+            cuts.sort_by(f64::total_cmp);
+            cuts.dedup_by(|q, p| *q - *p <= tie);
+            for w in cuts.windows(2) {
+                let n = (((w[1] - w[0]) / target_step).ceil() as i64).max(1);
+                let h = (w[1] - w[0]) / n as f64;
+                for k in 0..n {
+                    lattice.centre[a].push(w[0] + (k as f64 + 0.5) * h);
+                    lattice.width[a].push(h);
+                }
+            }
+            lattice.cells[a] = lattice.centre[a].len() as i64;
+        }
+        lattice.solid = domain
+            .obstacles()
+            .iter()
+            .map(|o| std::array::from_fn(|a| lattice.range(a, o.min[a], o.max[a])))
+            .collect();
+        lattice
+    }
+
+    #[inline(always)]
+    fn is_cut(&self) -> bool {
+        !self.centre[0].is_empty()
     }
 
     /// Cell indices on `axis` whose centres lie in `(lo, hi)`, clamped to the box on walled axes.
     fn range(&self, axis: usize, lo: f64, hi: f64) -> (i64, i64) {
+        if self.is_cut() {
+            let c = &self.centre[axis];
+            let first = c.partition_point(|&x| x < lo) as i64;
+            let last = c.partition_point(|&x| x <= hi) as i64 - 1;
+            return (first, last);
+        }
         let t = |c: f64| (c - self.origin[axis]) / self.step[axis] - 0.5;
         let mut first = t(lo).ceil() as i64;
         let mut last = t(hi).floor() as i64;
@@ -99,12 +162,62 @@ impl<const D: usize> Lattice<D> {
         (first, last)
     }
 
+    #[inline(always)]
     fn coordinate(&self, axis: usize, k: i64) -> f64 {
-        self.origin[axis] + (k as f64 + 0.5) * self.step[axis]
+        if self.is_cut() {
+            self.centre[axis][k as usize]
+        } else {
+            self.origin[axis] + (k as f64 + 0.5) * self.step[axis]
+        }
     }
 
+    /// The measure every cell of a uniform lattice has (1 on a cut lattice, whose cells carry
+    /// their own, [`Lattice::weight`]).
     fn cell_measure(&self) -> f64 {
-        self.step.iter().product()
+        if self.is_cut() {
+            1.0
+        } else {
+            self.step.iter().product()
+        }
+    }
+
+    /// The measure of cell `k` over [`Lattice::cell_measure`] (1 on a uniform lattice).
+    #[inline(always)]
+    fn weight(&self, k: &[i64; D]) -> f64 {
+        if self.is_cut() {
+            (0..D).map(|a| self.width[a][k[a] as usize]).product()
+        } else {
+            1.0
+        }
+    }
+
+    /// The measure of a cell face normal to `axis` on a uniform lattice (1 on a cut one).
+    fn face_measure(&self, axis: usize) -> f64 {
+        if self.is_cut() {
+            1.0
+        } else {
+            self.cell_measure() / self.step[axis]
+        }
+    }
+
+    /// The measure of the face normal to `axis` of cell `k` over [`Lattice::face_measure`].
+    #[inline(always)]
+    fn face_weight(&self, axis: usize, k: &[i64; D]) -> f64 {
+        if self.is_cut() {
+            (0..D)
+                .filter(|&b| b != axis)
+                .map(|b| self.width[b][k[b] as usize])
+                .product()
+        } else {
+            1.0
+        }
+    }
+
+    /// Whether cell `k`, on every axis but `skip` (`D`: none), lies in obstacle `o`'s cells.
+    #[inline(always)]
+    fn in_solid(&self, o: usize, k: &[i64; D], skip: usize) -> bool {
+        let s = &self.solid[o];
+        (0..D).all(|a| a == skip || (k[a] >= s[a].0 && k[a] <= s[a].1))
     }
 }
 
@@ -143,6 +256,10 @@ struct Scratch<T, const D: usize> {
     g: Vec<Vector<D>>,
     /// The supports that reach the current lattice line (the particle itself first).
     active: Vec<usize>,
+    /// The obstacles whose cells meet the support's.
+    near: Vec<usize>,
+    /// The cells on the current line that an obstacle holds, `[first, last]` on axis 0.
+    blocked: Vec<(i64, i64)>,
 }
 
 /// A support is left out of a lattice line or a face's disc when its squared distance to it
@@ -158,6 +275,8 @@ impl<T, const D: usize> Default for Scratch<T, D> {
             w: Vec::new(),
             g: Vec::new(),
             active: Vec::new(),
+            near: Vec::new(),
+            blocked: Vec::new(),
         }
     }
 }
@@ -266,6 +385,9 @@ pub struct Quadrature<S: SupportShape<D>, const D: usize> {
     surface: Option<SphereRule<D>>,
     /// Per particle: whether a point of its sphere is uncovered (it reaches the surface).
     uncovered: Vec<bool>,
+    /// Per particle: the obstacle faces its support meets, their vector, and whether there
+    /// were more than it can hold.
+    faces: Vec<(FaceAreas, Vector<D>, bool)>,
     raw_fwd: Vec<Vector<D>>,
     raw_rev: Vec<Vector<D>>,
     scratch: Vec<Scratch<S::Scaled, D>>,
@@ -281,6 +403,7 @@ impl<S: SupportShape<D>, const D: usize> Quadrature<S, D> {
             free_surface: FreeSurface::None,
             surface: None,
             uncovered: Vec::new(),
+            faces: Vec::new(),
             raw_fwd: Vec::new(),
             raw_rev: Vec::new(),
             scratch: Vec::new(),
@@ -316,11 +439,15 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
         let n = s.len();
         let r_min = s.radius.iter().fold(f64::INFINITY, |m, &r| m.min(r));
         let lattice = Lattice::new(domain, r_min / self.resolution as f64);
+
         let m = out.pairs.entries();
         self.raw_fwd.resize(m, Vector::<D>::zeros());
         self.raw_rev.resize(m, Vector::<D>::zeros());
         self.scratch.resize_with(leaf_count(n), Scratch::default);
         self.uncovered.resize(n, false);
+        self.faces
+            .resize(n, (FaceAreas::default(), Vector::<D>::zeros(), false));
+        out.resize_obstacles(!domain.obstacles().is_empty());
         let (shape, surface) = (&self.shape, self.surface.as_ref());
         let pairs: &PairList<D> = &out.pairs;
         par_rows(
@@ -328,7 +455,7 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
             (
                 (PerEntry(&mut self.raw_fwd), PerEntry(&mut self.raw_rev)),
                 (
-                    PerRow(&mut out.volume),
+                    (PerRow(&mut out.volume), PerRow(&mut self.faces)),
                     (
                         PerRow(&mut out.beta_wall),
                         (PerRow(&mut out.beta_free), PerRow(&mut self.uncovered)),
@@ -339,17 +466,27 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
             &|i,
               (
                 (PerEntry(fwd), PerEntry(rev)),
-                (PerRow(vol), (PerRow(wall), (PerRow(free), PerRow(open)))),
+                ((PerRow(vol), PerRow(faces)), (PerRow(wall), (PerRow(free), PerRow(open)))),
             ),
               sc| {
                 let (v, b) = integrate_row(shape, domain, &lattice, s, pairs, i, fwd, rev, sc);
                 vol[0] = v;
-                wall[0] = b;
+                wall[0] = b.wall;
+                faces[0] = (b.faces, b.obstacle, b.overflow);
                 (free[0], open[0]) = surface.map_or((Vector::<D>::zeros(), false), |rule| {
                     uncovered_normal(rule, domain, s, i, sc)
                 });
             },
         );
+        if !domain.obstacles().is_empty() {
+            if let Some(i) = self.faces.iter().position(|f| f.2) {
+                return Err(GeometryError::TooManyFaces { particle: i });
+            }
+            for (i, f) in self.faces.iter().enumerate() {
+                out.obstacle[i] = f.0;
+                out.beta_obstacle[i] = f.1;
+            }
+        }
         finish_pairs(
             pairs,
             &self.raw_fwd,
@@ -365,8 +502,17 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
     }
 }
 
-/// The quadrature sums of particle i: returns `(V_i, beta_i^b)` and writes the raw estimates
-/// of `Gamma_ij` (`fwd`) and `Gamma_ji` (`rev`) of its entries.
+/// The sums of particle i over the box walls and over the obstacle faces: `beta_i^b` of the
+/// box, and per obstacle face `int psi_i dS` with their vector.
+struct RowBoundary<const D: usize> {
+    wall: Vector<D>,
+    faces: FaceAreas,
+    obstacle: Vector<D>,
+    overflow: bool,
+}
+
+/// The quadrature sums of particle i: returns `V_i` and the boundary sums, and writes the raw
+/// estimates of `Gamma_ij` (`fwd`) and `Gamma_ji` (`rev`) of its entries.
 #[allow(clippy::too_many_arguments)]
 fn integrate_row<S: SupportShape<D>, const D: usize>(
     shape: &S,
@@ -378,7 +524,7 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
     fwd: &mut [Vector<D>],
     rev: &mut [Vector<D>],
     sc: &mut Scratch<S::Scaled, D>,
-) -> (f64, Vector<D>) {
+) -> (f64, RowBoundary<D>) {
     let (xi, ri) = (s.x[i], s.radius[i]);
     let row = pairs.row(i);
     sc.offset.clear();
@@ -401,17 +547,24 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
 
     // Volume lattice inside the support of i, line by line along axis 0 (the order of the
     // box's lexicographic sweep), each line evaluating only the supports that reach it:
-    // a support left out holds no point of the line, where it would add exact zeros.
+    // a support left out holds no point of the line, where it would add exact zeros. The
+    // cells of an obstacle hold no fluid.
     let mut first = [0i64; D];
     let mut last = [0i64; D];
     for a in 0..D {
         (first[a], last[a]) = lattice.range(a, xi[a] - ri, xi[a] + ri);
     }
+    sc.near.clear();
+    sc.near.extend((0..lattice.solid.len()).filter(|&o| {
+        let c = &lattice.solid[o];
+        (0..D).all(|a| c[a].0 <= last[a] && c[a].1 >= first[a])
+    }));
     let r2 = ri * ri;
     let mut vol = 0.0;
     let (mut line_first, mut line_last) = (first, last);
     (line_first[0], line_last[0]) = (0, 0);
     let mut active = std::mem::take(&mut sc.active);
+    let mut blocked = std::mem::take(&mut sc.blocked);
     for_each_index(line_first, line_last, |line| {
         let across = (1..D)
             .map(|a| (lattice.coordinate(a, line[a]) - xi[a]).powi(2))
@@ -431,9 +584,19 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
                     .sum::<f64>();
             d2 < sc.radius2[k] * REACH_MARGIN
         }));
+        blocked.clear();
+        blocked.extend(
+            sc.near
+                .iter()
+                .filter(|&&o| lattice.in_solid(o, line, 0))
+                .map(|&o| lattice.solid[o][0]),
+        );
         let mut k = *line;
         for k0 in first[0]..=last[0] {
             k[0] = k0;
+            if blocked.iter().any(|&(lo, hi)| k0 >= lo && k0 <= hi) {
+                continue;
+            }
             let q = Vector::<D>::from_fn(|a, _| lattice.coordinate(a, k[a]) - xi[a]);
             if q.norm_squared() >= r2 {
                 continue;
@@ -442,11 +605,12 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
             if !(sigma > 0.0) || sc.w[0] == 0.0 {
                 continue;
             }
+            let weight = lattice.weight(&k);
             let inv = 1.0 / sigma;
             let psi_i = sc.w[0] * inv;
-            vol += psi_i;
-            let psi_over_sigma = psi_i * inv;
-            let gi = sc.g[0] * (inv * inv);
+            vol += psi_i * weight;
+            let psi_over_sigma = psi_i * inv * weight;
+            let gi = sc.g[0] * (inv * inv * weight);
             for &k in &active[1..] {
                 fwd[k - 1] += sc.g[k] * psi_over_sigma;
                 rev[k - 1] += gi * sc.w[k];
@@ -454,6 +618,7 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
         }
     });
     sc.active = active;
+    sc.blocked = blocked;
     let cell = lattice.cell_measure();
     vol *= cell;
     for (f, r) in fwd.iter_mut().zip(rev.iter_mut()) {
@@ -461,55 +626,124 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
         *r *= cell;
     }
 
-    // Wall faces cutting the support of i.
-    let mut wall = Vector::<D>::zeros();
+    // Wall faces cutting the support of i, but where an obstacle stands on them.
+    let mut b = RowBoundary {
+        wall: Vector::<D>::zeros(),
+        faces: FaceAreas::default(),
+        obstacle: Vector::<D>::zeros(),
+        overflow: false,
+    };
+    let tie = domain.tie();
+    let obstacles = domain.obstacles();
     for w in domain.walls() {
         let a = w.axis;
-        let delta = domain.wall_position(w) - xi[a];
+        let at = domain.wall_position(w);
+        let delta = at - xi[a];
         if delta.abs() >= ri {
             continue;
         }
-        let mut ff = first;
-        let mut fl = last;
+        let (mut ff, mut fl) = (first, last);
         (ff[a], fl[a]) = (0, 0);
-        let face = cell / lattice.step[a];
-        // The supports that reach the disc the face cuts from the support of i.
-        let disc = (r2 - delta * delta).sqrt();
-        let mut active = std::mem::take(&mut sc.active);
-        active.clear();
-        active.push(0);
-        active.extend((1..sc.offset.len()).filter(|&k| {
-            let o = &sc.offset[k];
-            let normal = o[a] - delta;
-            let in_plane = (0..D)
-                .filter(|&b| b != a)
-                .map(|b| o[b] * o[b])
-                .sum::<f64>()
-                .sqrt();
-            let beyond = (in_plane - disc).max(0.0);
-            normal * normal + beyond * beyond < sc.radius2[k] * REACH_MARGIN
-        }));
-        let mut sum = 0.0;
-        for_each_index(ff, fl, |k| {
-            let q = Vector::<D>::from_fn(|b, _| {
-                if b == a {
-                    delta
-                } else {
-                    lattice.coordinate(b, k[b]) - xi[b]
-                }
-            });
-            if q.norm_squared() >= r2 {
-                return;
-            }
-            let sigma = sc.evaluate::<S>(&q, &active);
-            if sigma > 0.0 {
-                sum += sc.w[0] / sigma;
+        let on = |o: usize| obstacles[o].min[a] <= at + tie && obstacles[o].max[a] >= at - tie;
+        let sum = face_integral::<S, D>(lattice, sc, &xi, a, delta, ff, fl, |k| {
+            held_by(lattice, obstacles.len(), k, a, on)
+        });
+        b.wall += w.normal::<D>() * (sum * lattice.face_measure(a));
+    }
+
+    // Obstacle faces cutting the support of i, but where another obstacle touches them.
+    for (n, f) in domain.obstacle_faces().iter().enumerate() {
+        let a = f.axis;
+        let delta = f.position - xi[a];
+        if delta.abs() >= ri {
+            continue;
+        }
+        let cells = &lattice.solid[f.obstacle];
+        let (mut ff, mut fl) = (first, last);
+        for c in (0..D).filter(|&c| c != a) {
+            ff[c] = ff[c].max(cells[c].0);
+            fl[c] = fl[c].min(cells[c].1);
+        }
+        (ff[a], fl[a]) = (0, 0);
+        let on = |o: usize| {
+            o != f.obstacle
+                && obstacles[o].min[a] <= f.position + tie
+                && obstacles[o].max[a] >= f.position - tie
+        };
+        let area = face_integral::<S, D>(lattice, sc, &xi, a, delta, ff, fl, |k| {
+            held_by(lattice, obstacles.len(), k, a, on)
+        }) * lattice.face_measure(a);
+        if area > 0.0 {
+            b.overflow |= !b.faces.push(n, area);
+            b.obstacle[a] += f.sign() * area;
+        }
+    }
+    (vol, b)
+}
+
+/// Whether one of the obstacles that `on` accepts holds the face point of cell `k` (axis `a`
+/// left out).
+#[inline(always)]
+fn held_by<const D: usize>(
+    lattice: &Lattice<D>,
+    count: usize,
+    k: &[i64; D],
+    a: usize,
+    on: impl Fn(usize) -> bool,
+) -> bool {
+    (0..count).any(|o| on(o) && lattice.in_solid(o, k, a))
+}
+
+/// `int psi_i dS / face_measure` over the plane `x_a = x_i,a + delta`, at the face centres of
+/// the cells `ff..=fl` (axis `a` ignored) that lie in the support of i and that `skip` lets
+/// through; `sc` holds the supports of [`integrate_row`].
+#[allow(clippy::too_many_arguments)]
+fn face_integral<S: SupportShape<D>, const D: usize>(
+    lattice: &Lattice<D>,
+    sc: &mut Scratch<S::Scaled, D>,
+    xi: &Vector<D>,
+    a: usize,
+    delta: f64,
+    ff: [i64; D],
+    fl: [i64; D],
+    skip: impl Fn(&[i64; D]) -> bool,
+) -> f64 {
+    let r2 = sc.radius2[0];
+    // The supports that reach the disc the face cuts from the support of i.
+    let disc = (r2 - delta * delta).sqrt();
+    let mut active = std::mem::take(&mut sc.active);
+    active.clear();
+    active.push(0);
+    active.extend((1..sc.offset.len()).filter(|&k| {
+        let o = &sc.offset[k];
+        let normal = o[a] - delta;
+        let in_plane = (0..D)
+            .filter(|&b| b != a)
+            .map(|b| o[b] * o[b])
+            .sum::<f64>()
+            .sqrt();
+        let beyond = (in_plane - disc).max(0.0);
+        normal * normal + beyond * beyond < sc.radius2[k] * REACH_MARGIN
+    }));
+    let mut sum = 0.0;
+    for_each_index(ff, fl, |k| {
+        let q = Vector::<D>::from_fn(|b, _| {
+            if b == a {
+                delta
+            } else {
+                lattice.coordinate(b, k[b]) - xi[b]
             }
         });
-        sc.active = active;
-        wall += w.normal::<D>() * (sum * face);
-    }
-    (vol, wall)
+        if q.norm_squared() >= r2 || skip(k) {
+            return;
+        }
+        let sigma = sc.evaluate::<S>(&q, &active);
+        if sigma > 0.0 {
+            sum += sc.w[0] / sigma * lattice.face_weight(a, k);
+        }
+    });
+    sc.active = active;
+    sum
 }
 
 /// `beta_i^f`: the integral of the outward normal over the part of the sphere of i that lies
@@ -539,13 +773,15 @@ fn uncovered_normal<T, const D: usize>(
 /// Where a particle's support reaches the free surface (`uncovered`: a point of its sphere
 /// is in the domain and in no other support), `beta_i^f = -(sum_j beta_ij + beta_i^b)`.
 fn close_free_surface<const D: usize>(out: &mut InterfaceVectors<D>, uncovered: &[bool]) {
-    let (pairs, beta, wall) = (&out.pairs, &out.beta, &out.beta_wall);
-    sph_core::neighbours::par_gather(&mut out.beta_free, |i, bf| {
+    let mut free = std::mem::take(&mut out.beta_free);
+    let geometry = &*out;
+    sph_core::neighbours::par_gather(&mut free, |i, bf| {
         if uncovered[i] {
-            let sum = beta[pairs.row(i)]
+            let sum = geometry.beta[geometry.pairs.row(i)]
                 .iter()
                 .fold(Vector::<D>::zeros(), |a, b| a + b);
-            *bf = -(sum + wall[i]);
+            *bf = -(sum + geometry.boundary(i));
         }
     });
+    out.beta_free = free;
 }

@@ -432,3 +432,68 @@ fn a_3d_periodic_box_of_moving_particles_conserves_mass_and_momentum_to_round_of
         assert!(d.time > 0.03 && d.velocity_change > 0.05, "{opts:?}: {d:?}");
     }
 }
+
+/// [`hydrostatic_tank`] `(n, 1, 1)` with a block `[lo, hi]` standing on its floor: wall
+/// particles in three layers inside it (`sph_core::geometry::add_box_obstacle`, its bottom
+/// not exposed), the fluid it holds removed.
+pub(crate) fn tank_with_block(n: usize, lo: Vector<2>, hi: Vector<2>) -> Scene<2> {
+    let mut scene = hydrostatic_tank(n, 1.0, 1.0);
+    let mut exposed = [[true; 2]; 2];
+    exposed[1][0] = false;
+    let dx = scene.dx;
+    sph_core::geometry::add_box_obstacle(&mut scene.walls, &lo, &hi, dx, 1000.0, 3, exposed);
+    let f = std::mem::take(&mut scene.fluid);
+    for i in 0..f.len() {
+        let x = f.x[i];
+        if !(x[0] > lo[0] && x[0] < hi[0] && x[1] > lo[1] && x[1] < hi[1]) {
+            scene.fluid.push(x, f.v[i], f.rho[i], f.p[i], f.m[i]);
+        }
+    }
+    scene
+}
+
+/// A column of water collapsing onto a block on the floor (2D, the quadrature geometry):
+/// the flow runs up the block's face and over it, no particle centre enters it (the run would
+/// stop), and the mass is kept to round-off.
+#[test]
+fn a_collapsing_column_runs_up_a_block_and_never_enters_it() {
+    let (lo, hi) = (Vector::<2>::new(0.5, 0.0), Vector::<2>::new(0.8, 0.3));
+    let mut scene = tank_with_block(10, lo, hi);
+    let f = std::mem::take(&mut scene.fluid);
+    for i in (0..f.len()).filter(|&i| f.x[i][0] < 0.4) {
+        scene.fluid.push(f.x[i], f.v[i], f.rho[i], f.p[i], f.m[i]);
+    }
+    let mut s = solver(&scene, &[]);
+    assert_eq!(
+        s.method.options().geometry,
+        crate::GeometryChoice::Quadrature
+    );
+    let m0: f64 = s.frame.fluid.m.iter().sum();
+    let mut run_up = 0.0f64;
+    while s.frame.clock.time < 0.3 {
+        s.step().unwrap();
+        let f = &s.frame.fluid;
+        for i in 0..f.len() {
+            let x = f.x[i];
+            assert!(
+                !(x[0] > lo[0] && x[0] < hi[0] && x[1] < hi[1]),
+                "particle {i} at {x:?} inside the block"
+            );
+            // The column's particles start at x < 0.4: none in this band before the flow.
+            if x[0] < lo[0] && x[0] > lo[0] - 0.08 {
+                run_up = run_up.max(x[1]);
+            }
+        }
+    }
+    let m1: f64 = s.frame.fluid.m.iter().sum();
+    println!(
+        "run-up at the block's face {run_up:.3} m in {} steps, mass change {:.1e}",
+        s.frame.clock.steps,
+        m1 / m0 - 1.0
+    );
+    assert!((m1 / m0 - 1.0).abs() < 1e-12);
+    assert!(
+        run_up > hi[1],
+        "the water rose to {run_up} m only by the 0.3 m block"
+    );
+}

@@ -150,6 +150,9 @@ impl InterfaceGeometry<2> for TopHat {
         s: Supports<'_, 2>,
         out: &mut InterfaceVectors<2>,
     ) -> Result<(), GeometryError> {
+        if !domain.obstacles().is_empty() {
+            return Err(GeometryError::NoObstacles { method: "top-hat" });
+        }
         out.pairs.build(domain, s)?;
         out.resize_to_pairs();
         let n = s.len();

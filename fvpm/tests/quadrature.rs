@@ -364,3 +364,48 @@ fn free_surface_vector_of_two_spheres_is_minus_their_cap() {
     }
     assert!(last < 0.01, "{last}");
 }
+
+/// A walled 12 x 12 box with a 3 x 3 block standing on its floor at x = 4 to 7, the
+/// particles on the lattice outside the block (15% jitter, R = 2 dx): the lattice cut at the
+/// block's faces tiles the fluid exactly, so the volumes sum to the fluid's area and the
+/// face integrals to the faces' lengths (sum_i psi_i = 1 at every point), the floor under the
+/// block is no face, and the conservation residual falls with the resolution as in the box.
+#[test]
+fn a_block_in_the_box_cuts_the_volumes_and_adds_its_faces() {
+    let n = 12;
+    let (lo, hi) = (V2::new(4.0, 0.0), V2::new(7.0, 3.0));
+    let block = fvpm::Obstacle { min: lo, max: hi };
+    let domain = square(n, n, 1.0, false)
+        .with_obstacles(vec![block])
+        .unwrap();
+    let x: Vec<V2> = lattice(n, n, 1.0, 0.15, 4)
+        .into_iter()
+        .filter(|p| !(p.x > lo.x && p.x < hi.x && p.y < hi.y))
+        .collect();
+    let radius = vec![2.0; x.len()];
+    let mut previous = f64::INFINITY;
+    println!("block: resolution, sum V - area, max residual / max |beta|");
+    for resolution in [2, 4, 8, 16] {
+        let g = quadrature(KernelSupport(WendlandC2), resolution, &domain, &x, &radius);
+        assert_antisymmetric(&g);
+        let area: f64 = g.volume.iter().sum();
+        let fluid = (n * n) as f64 - 9.0;
+        let walls = g.beta_wall.iter().fold(V2::zeros(), |s, b| s + b);
+        let solid = g.beta_obstacle.iter().fold(V2::zeros(), |s, b| s + b);
+        let rel = max_residual(&g) / max_beta(&g);
+        println!(
+            "  {resolution:3}  {:.2e}  {rel:.3e}  walls {walls:?}  block {solid:?}",
+            area - fluid
+        );
+        assert!((area - fluid).abs() < 1e-12 * fluid, "{area} vs {fluid}");
+        // Left and right walls cancel; the lid (12) against the floor less the block's foot
+        // (12 - 3); the block's sides cancel and its top is 3 long, normal -y out of the fluid.
+        assert!((walls - V2::new(0.0, 3.0)).norm() < 1e-11, "{walls:?}");
+        assert!((solid - V2::new(0.0, -3.0)).norm() < 1e-11, "{solid:?}");
+        assert!(
+            rel < 0.5 * previous,
+            "resolution {resolution}: {rel} vs {previous}"
+        );
+        previous = rel;
+    }
+}
