@@ -67,9 +67,8 @@ fn smoke_study_writes_results_report_and_plots_and_resumes() {
             None => assert!(r.stable && r.metric != "failure", "{r:?}"),
         }
     }
-    // shock-tube x isph and rotating-square x fvpm, two resolutions each; dam-break-3d x
-    // fvpm at one.
-    assert_eq!(cannot, 5, "runs that the variant cannot run");
+    // shock-tube x isph and rotating-square x fvpm, two resolutions each.
+    assert_eq!(cannot, 4, "runs that the variant cannot run");
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     let md = std::fs::read_to_string(out.join("REPORT.md")).unwrap();
     let mut pngs = 0;

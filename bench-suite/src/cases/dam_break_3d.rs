@@ -79,10 +79,6 @@ static INFO: CaseInfo = CaseInfo {
     ],
 };
 
-/// Why fvpm cannot run the case.
-pub const FVPM_UNSUPPORTED: &str = "fvpm's walls are the faces of the domain box, and the \
-     case has a box standing in the tank";
-
 /// The dam-break-3d case.
 pub struct DamBreak3d;
 
@@ -239,10 +235,6 @@ impl Case<3> for DamBreak3d {
                 samples: Some(SAMPLES),
             })
         })
-    }
-
-    fn unsupported(&self, variant: &str) -> Option<&'static str> {
-        (variant == "fvpm").then_some(FVPM_UNSUPPORTED)
     }
 
     fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<3>> {

@@ -77,10 +77,9 @@ impl Case<2> for RotatingSquare {
         &INFO
     }
 
-    /// The fvpm walls are the faces of the fluid box: a moving obstacle inside it has no
-    /// boundary vectors there.
+    /// The fvpm obstacles are fixed boxes: a turning square has no faces of the geometry.
     fn unsupported(&self, variant: &str) -> Option<&'static str> {
-        (variant == "fvpm").then_some("walls are box faces (no obstacle inside the box)")
+        (variant == "fvpm").then_some("fvpm's obstacles are fixed boxes, and the square turns")
     }
 
     fn setup(&self, _params: &Params, resolution: usize) -> Result<Setup<2>> {

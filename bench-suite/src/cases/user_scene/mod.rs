@@ -287,8 +287,10 @@ impl<const D: usize> Case<D> for UserScene<D> {
     }
 
     fn unsupported(&self, variant: &str) -> Option<&'static str> {
-        (variant == "fvpm" && !self.obstacles.is_empty())
-            .then_some("fvpm's walls are the faces of the domain box: it cannot hold an obstacle")
+        let boxes = self.obstacles.iter().all(|o| matches!(o, Region::Box(..)));
+        (variant == "fvpm" && !boxes).then_some(
+            "fvpm's obstacles are axis-aligned boxes: this scene has a polygon or sphere obstacle",
+        )
     }
 
     fn setup(&self, _params: &Params, _resolution: usize) -> Result<Setup<D>> {
@@ -437,7 +439,7 @@ mod tests {
     #[test]
     fn an_obstacle_carves_the_fluid_and_stands_as_walls_with_outward_normals() {
         let text = EXAMPLE.replace(
-            "# [[obstacle]]           # a solid polygon inside the domain (wall particles; not with fvpm)\n# points = [[0.4, 0.0], [0.45, 0.0], [0.45, 0.06], [0.4, 0.06]]",
+            "# [[obstacle]]           # a solid polygon inside the domain (wall particles; fvpm takes box obstacles only)\n# points = [[0.4, 0.0], [0.45, 0.0], [0.45, 0.06], [0.4, 0.06]]",
             "[[obstacle]]\npoints = [[0.05, 0.0], [0.1, 0.0], [0.1, 0.05], [0.05, 0.05]]",
         );
         assert_ne!(text, EXAMPLE, "the example shows an obstacle");
