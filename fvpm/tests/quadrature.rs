@@ -197,38 +197,38 @@ fn volume_rate_matches_a_finite_difference() {
     assert!(worst < 1e-6 * scale);
 }
 
-/// The quadrature in 3D (walled box, 5^3 particles jittered by 15%, R = 1.5 dx): exact
-/// antisymmetry, volumes summing to the box, and a conservation residual that falls with
-/// the resolution.
-#[test]
-fn three_dimensions() {
-    type V3 = sph_core::Vector<3>;
-    let n = 5;
-    let domain = Domain::<3>::new(V3::zeros(), V3::repeat(n as f64), [false; 3]).unwrap();
-    let mut rng = Lcg::new(13);
+type V3 = sph_core::Vector<3>;
+
+/// The cell centres of the `n^3` lattice of unit spacing that `keep` accepts, each moved by
+/// up to 15% per axis.
+fn jittered_3d(n: usize, seed: u64, keep: impl Fn(&V3) -> bool) -> Vec<V3> {
+    let mut rng = Lcg::new(seed);
     let mut x = Vec::new();
     for k in 0..n {
         for j in 0..n {
             for i in 0..n {
                 let p = V3::new(i as f64, j as f64, k as f64).add_scalar(0.5);
-                x.push(p + V3::from_fn(|_, _| 0.15 * rng.symmetric()));
+                let q = p + V3::from_fn(|_, _| 0.15 * rng.symmetric());
+                if keep(&p) {
+                    x.push(q);
+                }
             }
         }
     }
+    x
+}
+
+/// The 3D geometry at resolutions 2, 4, 8: exact antisymmetry, the volumes summing to
+/// `fluid` to round-off, and the conservation residual falling at least as the lattice step;
+/// returns the last geometry.
+fn converges_in_3d(domain: &Domain<3>, x: &[V3], fluid: f64) -> InterfaceVectors<3> {
     let radius = vec![1.5; x.len()];
     let mut previous = f64::INFINITY;
+    let mut g = InterfaceVectors::<3>::new();
     println!("3D: resolution, max residual / max |beta|, sum V - volume");
     for resolution in [2, 4, 8] {
-        let mut g = InterfaceVectors::<3>::new();
         Quadrature::new(KernelSupport(WendlandC2), resolution)
-            .compute(
-                &domain,
-                Supports {
-                    x: &x,
-                    radius: &radius,
-                },
-                &mut g,
-            )
+            .compute(domain, Supports { x, radius: &radius }, &mut g)
             .unwrap();
         for e in 0..g.pairs.entries() {
             assert_eq!(g.beta[e], -g.beta[g.pairs.mirror[e] as usize]);
@@ -238,15 +238,50 @@ fn three_dimensions() {
             .map(|i| g.conservation_residual(i).norm())
             .fold(0.0, f64::max)
             / scale;
-        let excess = g.volume.iter().sum::<f64>() - domain.measure();
+        let excess = g.volume.iter().sum::<f64>() - fluid;
         println!("  {resolution:3}  {rel:.3e}  {excess:.2e}");
-        assert!(excess.abs() < 1e-12 * domain.measure());
+        assert!(excess.abs() < 1e-12 * fluid);
         assert!(
             rel < 0.5 * previous,
             "resolution {resolution}: {rel} vs {previous}"
         );
         previous = rel;
     }
+    g
+}
+
+/// The quadrature in 3D (walled box, 5^3 particles jittered by 15%, R = 1.5 dx).
+#[test]
+fn three_dimensions() {
+    let n = 5;
+    let domain = Domain::<3>::new(V3::zeros(), V3::repeat(n as f64), [false; 3]).unwrap();
+    let x = jittered_3d(n, 13, |_| true);
+    converges_in_3d(&domain, &x, domain.measure());
+}
+
+/// A walled 6^3 box with a 2^3 block standing on its floor at x, y in [2, 4]: the volumes
+/// sum to the fluid's, the residual converges as in the box, the floor under the block is no
+/// face (the walls' vectors add up to the block's top, 4 along +z) and the block's faces add
+/// up to its top, 4 along -z (the normal out of the fluid).
+#[test]
+fn three_dimensions_with_a_block() {
+    let n = 6;
+    let (lo, hi) = (V3::new(2.0, 2.0, 0.0), V3::new(4.0, 4.0, 2.0));
+    let block = fvpm::Obstacle { min: lo, max: hi };
+    let domain = Domain::<3>::new(V3::zeros(), V3::repeat(n as f64), [false; 3])
+        .unwrap()
+        .with_obstacles(vec![block])
+        .unwrap();
+    let x = jittered_3d(n, 13, |p| !block.holds(p, 0.0));
+    let g = converges_in_3d(&domain, &x, domain.measure() - 8.0);
+    let walls = g.beta_wall.iter().fold(V3::zeros(), |s, b| s + b);
+    let solid = g.beta_obstacle.iter().fold(V3::zeros(), |s, b| s + b);
+    println!("walls {walls:?} block {solid:?}");
+    assert!((walls - V3::new(0.0, 0.0, 4.0)).norm() < 1e-11, "{walls:?}");
+    assert!(
+        (solid - V3::new(0.0, 0.0, -4.0)).norm() < 1e-11,
+        "{solid:?}"
+    );
 }
 
 fn quadrature_with<const D: usize>(
