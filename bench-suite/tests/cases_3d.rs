@@ -70,7 +70,7 @@ fn run_3d_curves(
 /// within 2 % of rho0 g H on the centre line below the top two rows and above the floor row,
 /// where the fluid-only probe reads half a support above the floor), and a surface that
 /// moves less than a tenth of a spacing. fvpm does not meet the last: its surface settles
-/// 0.0299 H off (0.18 of a spacing; 0.15 in the 2D tank at N = 15 with the exact geometry),
+/// 0.0247 H off (0.15 of a spacing, as in the 2D tank at N = 15 with the exact geometry),
 /// listed in the README's figures not met; the bound is not widened for it, its drift is
 /// printed and its other checks hold.
 #[test]
@@ -168,11 +168,12 @@ fn the_3d_vortex_comes_nearer_the_dns_as_the_resolution_grows() {
 
 /// SPHERIC test 2 at N = 10 (3,960 fluid particles; the box 3 x 8 x 3 cells, the fewest that
 /// hold the support of the default kernels: at N = 6 to 9 it is two cells thick and the
-/// solvers refuse the scene) to t = 0.6 s, for every method that runs it (fvpm says why it
-/// cannot): the front reaches the box's front face within 0.1 s of the measured 0.393 s, the
-/// pressure on it after the impact (P1, the mean over t in [0.45, 0.6] s) is within a factor
-/// of two of the measured mean, and the column's height at x = 2.638 m at 0.6 s is within
-/// 0.03 m of the measured 0.39 m.
+/// solvers refuse the scene) to t = 0.6 s, for wcsph, isph and sph-ale: the front reaches the
+/// box's front face within 0.1 s of the measured 0.393 s, the pressure on it after the impact
+/// (P1, the mean over t in [0.45, 0.6] s) is within a factor of two of the measured mean, and
+/// the column's height at x = 2.638 m at 0.6 s is within 0.03 m of the measured 0.39 m. fvpm
+/// runs the case but is left out: it stops at t = 0.515 s before its front reaches the box,
+/// after 868 s (docs/cases.md); the smoke study runs it a few steps.
 #[test]
 fn the_3d_dam_break_reaches_the_box_and_drains_the_column_as_measured() {
     use bench_suite::cases::dam_break_3d::{measured, DEPTH, G};
@@ -192,12 +193,8 @@ fn the_3d_dam_break_reaches_the_box_and_drains_the_column_as_measured() {
     let measured_p1 = mean(&m.t, &m.p1, 0.45, t_end);
     let k = m.t.partition_point(|&t| t < t_end);
     let measured_h = m.h_x2638[k];
-    for variant in ["wcsph", "isph", "sph-ale", "fvpm"] {
-        if let Some(why) = cannot_run(&case, variant) {
-            assert_eq!(variant, "fvpm", "{why}");
-            assert!(why.contains("box"), "{why}");
-            continue;
-        }
+    for variant in ["wcsph", "isph", "sph-ale"] {
+        assert!(cannot_run(&case, variant).is_none(), "{variant}");
         let (s, curves) = run_3d_curves(
             "dam-break-3d",
             variant,

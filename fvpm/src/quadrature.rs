@@ -57,6 +57,19 @@
 //! `-(sum_j beta_ij + beta_i^b)` (the arcs' error moved into the free-surface vector, the
 //! law exact there), and the same tank stays at rest.
 //!
+//! The volume of a particle that reaches the free surface has a second weak part: where no
+//! other support holds a point, `psi_i` is 1 up to the sphere `|x - x_i| = R_i` and 0 beyond,
+//! so a lattice sum counts whole cells and the volume jumps by a cell each time the sphere
+//! crosses a lattice point; a moving cloud takes its density from these volumes at every
+//! step, and the jumps became pressure noise of a few per cent a step (a 2D dam break with
+//! the quadrature blew up at t = 0.044 s). With the free-surface vectors on, such a
+//! particle (one whose sphere has an uncovered point) counts each point that no other
+//! support holds by the share of its cell inside the sphere: a linear ramp over the cell's
+//! width along the radius, `clamp(1/2 + (R_i - r) / w, 0, 1)` with
+//! `w = sum_a |n_a| h_a`, out to half the widest cell beyond the sphere. Its volume then
+//! moves continuously with it (the tests measure the second difference of the volume along
+//! a path), and the covered particles are summed as before.
+//!
 //! Cost per particle: (points in a support) x (neighbours + 1) kernel evaluations, with
 //! about `pi resolution^2 (R_i / R_min)^2` points in 2D; the free-surface rule adds, per
 //! sphere point, a distance test against the neighbours until one holds it.
@@ -211,6 +224,27 @@ impl<const D: usize> Lattice<D> {
         } else {
             1.0
         }
+    }
+
+    /// The width of cell `k` on `axis`.
+    #[inline(always)]
+    fn width(&self, axis: usize, k: i64) -> f64 {
+        if self.is_cut() {
+            self.width[axis][k as usize]
+        } else {
+            self.step[axis]
+        }
+    }
+
+    /// The largest cell width on each axis.
+    fn widest(&self) -> Vector<D> {
+        Vector::<D>::from_fn(|a, _| {
+            if self.is_cut() {
+                self.width[a].iter().fold(0.0, |m: f64, &w| m.max(w))
+            } else {
+                self.step[a]
+            }
+        })
     }
 
     /// Whether cell `k`, on every axis but `skip` (`D`: none), lies in obstacle `o`'s cells.
@@ -469,13 +503,14 @@ impl<S: SupportShape<D>, const D: usize> InterfaceGeometry<D> for Quadrature<S, 
                 ((PerRow(vol), PerRow(faces)), (PerRow(wall), (PerRow(free), PerRow(open)))),
             ),
               sc| {
-                let (v, b) = integrate_row(shape, domain, &lattice, s, pairs, i, fwd, rev, sc);
-                vol[0] = v;
-                wall[0] = b.wall;
-                faces[0] = (b.faces, b.obstacle, b.overflow);
+                load_supports(shape, s, pairs, i, sc);
                 (free[0], open[0]) = surface.map_or((Vector::<D>::zeros(), false), |rule| {
                     uncovered_normal(rule, domain, s, i, sc)
                 });
+                let (v, b) = integrate_row::<S, D>(domain, &lattice, open[0], s, i, fwd, rev, sc);
+                vol[0] = v;
+                wall[0] = b.wall;
+                faces[0] = (b.faces, b.obstacle, b.overflow);
             },
         );
         if !domain.obstacles().is_empty() {
@@ -511,34 +546,46 @@ struct RowBoundary<const D: usize> {
     overflow: bool,
 }
 
-/// The quadrature sums of particle i: returns `V_i` and the boundary sums, and writes the raw
-/// estimates of `Gamma_ij` (`fwd`) and `Gamma_ji` (`rev`) of its entries.
-#[allow(clippy::too_many_arguments)]
-fn integrate_row<S: SupportShape<D>, const D: usize>(
+/// Loads the supports of particle i and of its neighbours into `sc` (offsets from `x_i`,
+/// scaled radii, squared radii), the particle itself first.
+fn load_supports<S: SupportShape<D>, const D: usize>(
     shape: &S,
-    domain: &Domain<D>,
-    lattice: &Lattice<D>,
     s: Supports<'_, D>,
     pairs: &PairList<D>,
     i: usize,
-    fwd: &mut [Vector<D>],
-    rev: &mut [Vector<D>],
     sc: &mut Scratch<S::Scaled, D>,
-) -> (f64, RowBoundary<D>) {
-    let (xi, ri) = (s.x[i], s.radius[i]);
-    let row = pairs.row(i);
+) {
+    let ri = s.radius[i];
     sc.offset.clear();
     sc.scaled.clear();
     sc.radius2.clear();
     sc.offset.push(Vector::<D>::zeros());
     sc.scaled.push(shape.scaled(ri));
     sc.radius2.push(ri * ri);
-    for e in row.clone() {
+    for e in pairs.row(i) {
         let rj = s.radius[pairs.neighbour[e] as usize];
         sc.offset.push(-pairs.r_ij[e]);
         sc.scaled.push(shape.scaled(rj));
         sc.radius2.push(rj * rj);
     }
+}
+
+/// The quadrature sums of particle i (its supports loaded, [`load_supports`]): returns `V_i`
+/// and the boundary sums, and writes the raw estimates of `Gamma_ij` (`fwd`) and `Gamma_ji`
+/// (`rev`) of its entries. With `rim` (the particle reaches the free surface) its volume
+/// takes the cells' shares at its sphere where no other support holds them.
+#[allow(clippy::too_many_arguments)]
+fn integrate_row<S: SupportShape<D>, const D: usize>(
+    domain: &Domain<D>,
+    lattice: &Lattice<D>,
+    rim: bool,
+    s: Supports<'_, D>,
+    i: usize,
+    fwd: &mut [Vector<D>],
+    rev: &mut [Vector<D>],
+    sc: &mut Scratch<S::Scaled, D>,
+) -> (f64, RowBoundary<D>) {
+    let (xi, ri) = (s.x[i], s.radius[i]);
     let k_all = sc.offset.len();
     sc.w.resize(k_all, 0.0);
     sc.g.resize(k_all, Vector::<D>::zeros());
@@ -549,10 +596,20 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
     // box's lexicographic sweep), each line evaluating only the supports that reach it:
     // a support left out holds no point of the line, where it would add exact zeros. The
     // cells of an obstacle hold no fluid.
+    // With `rim`, the volume of the support's part that no other support holds is summed
+    // with each cell weighted by the share of it inside the sphere, a linear ramp over the
+    // cell's width along the radius, out to half that width beyond the sphere: that volume
+    // then moves smoothly with the particle instead of by whole cells as the sphere crosses
+    // the lattice (a free surface's volumes, whose density follows them).
+    let reach = if rim {
+        ri + 0.5 * lattice.widest().sum()
+    } else {
+        ri
+    };
     let mut first = [0i64; D];
     let mut last = [0i64; D];
     for a in 0..D {
-        (first[a], last[a]) = lattice.range(a, xi[a] - ri, xi[a] + ri);
+        (first[a], last[a]) = lattice.range(a, xi[a] - reach, xi[a] + reach);
     }
     sc.near.clear();
     sc.near.extend((0..lattice.solid.len()).filter(|&o| {
@@ -560,6 +617,7 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
         (0..D).all(|a| c[a].0 <= last[a] && c[a].1 >= first[a])
     }));
     let r2 = ri * ri;
+    let reach2 = reach * reach;
     let mut vol = 0.0;
     let (mut line_first, mut line_last) = (first, last);
     (line_first[0], line_last[0]) = (0, 0);
@@ -569,10 +627,10 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
         let across = (1..D)
             .map(|a| (lattice.coordinate(a, line[a]) - xi[a]).powi(2))
             .sum::<f64>();
-        if across >= r2 {
+        if across >= reach2 {
             return;
         }
-        let half = (r2 - across).sqrt();
+        let half = (reach2 - across).sqrt();
         active.clear();
         active.push(0);
         active.extend((1..k_all).filter(|&k| {
@@ -598,11 +656,24 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
                 continue;
             }
             let q = Vector::<D>::from_fn(|a, _| lattice.coordinate(a, k[a]) - xi[a]);
-            if q.norm_squared() >= r2 {
+            let d2 = q.norm_squared();
+            if d2 >= reach2 {
                 continue;
             }
             let sigma = sc.evaluate::<S>(&q, &active);
-            if !(sigma > 0.0) || sc.w[0] == 0.0 {
+            if rim && sigma == sc.w[0] {
+                // No other support holds the point: psi_i is 1 inside the sphere, 0 beyond.
+                let r = d2.sqrt();
+                let width: f64 = (0..D).map(|a| q[a].abs() * lattice.width(a, k[a])).sum();
+                let share = if r > 0.0 {
+                    (0.5 + (ri - r) * r / width).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                vol += share * lattice.weight(&k);
+                continue;
+            }
+            if d2 >= r2 || !(sigma > 0.0) || sc.w[0] == 0.0 {
                 continue;
             }
             let weight = lattice.weight(&k);

@@ -444,3 +444,46 @@ fn a_block_in_the_box_cuts_the_volumes_and_adds_its_faces() {
         previous = rel;
     }
 }
+
+/// The volume of a particle on a free surface moves smoothly with it: a corner particle of a
+/// 6 x 6 lattice blob (R = 1.2 dx, 6 points per radius), moved by 0.002 dx a step over 0.4 dx
+/// along the diagonal. Where no other support holds a point, psi_i is 1 up to the sphere and
+/// 0 beyond, so without the cells' shares (`FreeSurface::None`) the volume jumps by a cell
+/// each time the sphere crosses a lattice point (the density of a moving free surface then
+/// jumps with it: a dam break with the quadrature blew up at t = 0.044 s); with them
+/// (`Closed`) it changes at a rate that bends only a little from step to step: its second
+/// difference stays a small part of a cell.
+#[test]
+fn a_free_surface_volume_moves_smoothly_with_its_particle() {
+    let n = 6;
+    let domain = Domain::new(V2::new(-4.0, -4.0), V2::new(10.0, 10.0), [false; 2]).unwrap();
+    let base = lattice(n, n, 1.0, 0.0, 1);
+    let radius = vec![1.2; base.len()];
+    let corner = base.len() - 1;
+    let cell = (1.2f64 / 6.0).powi(2);
+    let mut bend = Vec::new();
+    for mode in [FreeSurface::None, FreeSurface::Closed] {
+        let mut x = base.clone();
+        let volume: Vec<f64> = (0..200)
+            .map(|k| {
+                x[corner] = base[corner] + V2::new(1.0, 1.0) * (0.002 * k as f64);
+                quadrature_with(6, mode, &domain, &x, &radius).volume[corner]
+            })
+            .collect();
+        let step = volume
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        let second = volume
+            .windows(3)
+            .map(|w| (w[2] - 2.0 * w[1] + w[0]).abs())
+            .fold(0.0, f64::max);
+        println!(
+            "{mode:?}: largest step {:.3} cells, largest second difference {:.3} cells",
+            step / cell,
+            second / cell
+        );
+        bend.push(second / cell);
+    }
+    assert!(bend[1] < 0.05, "with the shares: {} cells", bend[1]);
+}
