@@ -45,7 +45,7 @@ pub const VARIANTS: &[VariantInfo] = &[
     },
     VariantInfo {
         name: "fvpm",
-        summary: "finite volume particle method (Hietel, Steiner & Struckmeier 2000): Riemann fluxes through exact top-hat interface vectors, MUSCL, SSP-RK3",
+        summary: "finite volume particle method (Hietel, Steiner & Struckmeier 2000): Riemann fluxes through interface vectors (exact top-hat in 2D, quadrature in 3D or with obstacles), MUSCL, SSP-RK3",
         implemented: true,
         options: fvpm::OPTIONS,
         sound_speed: true,
