@@ -10,23 +10,20 @@
 //! - fvpm, N = 50 to 100 (4 s and 31 s; 0.0081 and 0.0037 measured), the largest pair a
 //!   fixed-particle fvpm run affords; it keeps converging to N = 200 (0.0015).
 
-use bench_suite::run::{run, RunRequest};
+mod common;
+
+use bench_suite::run::RunRequest;
 
 /// taylor-green's velocity_l1 with `variant` at `resolution`, the run stable.
 fn velocity_l1(variant: &str, resolution: usize) -> f64 {
-    let out = std::env::temp_dir().join(format!(
-        "bench-suite-convergence-{}-{variant}-{resolution}",
-        std::process::id()
-    ));
     let req = RunRequest {
         case: "taylor-green".into(),
         variant: variant.into(),
         resolution: Some(resolution),
-        out: Some(out.clone()),
         ..Default::default()
     };
-    let s = run(&req).expect("the run starts").summary;
-    let _ = std::fs::remove_dir_all(&out);
+    let tag = format!("convergence-{variant}-{resolution}");
+    let s = common::run_in_temp(&tag, req, |_| ());
     assert!(s.stable, "{variant} at N = {resolution}: {:?}", s.failure);
     s.errors["velocity_l1"]
 }

@@ -4,6 +4,8 @@
 //! which must blow up no earlier than measured and run stable, with finite metrics, up to
 //! that time. Each run takes well under a second on 2 cores (dam-break-impact the longest).
 
+mod common;
+
 use bench_suite::cases::{self, CASES};
 use bench_suite::metrics::interpolate;
 use bench_suite::reference::Table;
@@ -65,11 +67,6 @@ fn run_isph_with(
             .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect()
     };
-    let out = std::env::temp_dir().join(format!(
-        "bench-suite-isph-{}-{case}-{resolution}-{}",
-        std::process::id(),
-        set.len() + options.len()
-    ));
     let req = RunRequest {
         case: case.into(),
         variant: "isph".into(),
@@ -77,15 +74,10 @@ fn run_isph_with(
         set: pairs(set),
         options: pairs(options),
         t_end,
-        out: Some(out.clone()),
         ..Default::default()
     };
-    let s = run(&req)
-        .unwrap_or_else(|e| panic!("isph on {case} does not start: {e:#}"))
-        .summary;
-    inspect(&out);
-    let _ = std::fs::remove_dir_all(&out);
-    s
+    let tag = format!("isph-{case}-{resolution}-{}", set.len() + options.len());
+    common::run_in_temp(&tag, req, inspect)
 }
 
 /// The run is stable and every metric the case declares is there and finite.
@@ -262,19 +254,13 @@ fn the_dam_break_column_keeps_touching_the_back_wall() {
 #[test]
 fn the_dam_break_pressure_is_no_noisier_than_three_times_wcsph() {
     let noise = |variant: &str| {
-        let out = std::env::temp_dir().join(format!(
-            "bench-suite-noise-{}-{variant}",
-            std::process::id()
-        ));
         let req = RunRequest {
             case: "dam-break".into(),
             variant: variant.into(),
             resolution: Some(16),
-            out: Some(out.clone()),
             ..Default::default()
         };
-        let s = run(&req).expect("dam-break runs").summary;
-        let _ = std::fs::remove_dir_all(&out);
+        let s = common::run_in_temp(&format!("noise-{variant}"), req, |_| ());
         assert!(s.stable, "{variant}: {:?}", s.failure);
         s.errors["pressure_noise"]
     };

@@ -98,6 +98,8 @@ struct Lattice<const D: usize> {
     width: [Vec<f64>; D],
     /// Per obstacle its cells, `[first, last]` per axis.
     solid: Vec<[(i64, i64); D]>,
+    /// The largest cell width on each axis.
+    widest: Vector<D>,
 }
 
 impl<const D: usize> Lattice<D> {
@@ -117,6 +119,7 @@ impl<const D: usize> Lattice<D> {
             centre: std::array::from_fn(|_| Vec::new()),
             width: std::array::from_fn(|_| Vec::new()),
             solid: Vec::new(),
+            widest: step,
         };
         if domain.obstacles().is_empty() {
             return lattice;
@@ -144,6 +147,8 @@ impl<const D: usize> Lattice<D> {
             }
             lattice.cells[a] = lattice.centre[a].len() as i64;
         }
+        lattice.widest =
+            Vector::<D>::from_fn(|a, _| lattice.width[a].iter().fold(0.0, |m: f64, &w| m.max(w)));
         lattice.solid = domain
             .obstacles()
             .iter()
@@ -234,17 +239,6 @@ impl<const D: usize> Lattice<D> {
         } else {
             self.step[axis]
         }
-    }
-
-    /// The largest cell width on each axis.
-    fn widest(&self) -> Vector<D> {
-        Vector::<D>::from_fn(|a, _| {
-            if self.is_cut() {
-                self.width[a].iter().fold(0.0, |m: f64, &w| m.max(w))
-            } else {
-                self.step[a]
-            }
-        })
     }
 
     /// Whether cell `k`, on every axis but `skip` (`D`: none), lies in obstacle `o`'s cells.
@@ -602,7 +596,7 @@ fn integrate_row<S: SupportShape<D>, const D: usize>(
     // then moves smoothly with the particle instead of by whole cells as the sphere crosses
     // the lattice (a free surface's volumes, whose density follows them).
     let reach = if rim {
-        ri + 0.5 * lattice.widest().sum()
+        ri + 0.5 * lattice.widest.sum()
     } else {
         ri
     };

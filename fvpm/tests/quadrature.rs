@@ -218,33 +218,36 @@ fn jittered_3d(n: usize, seed: u64, keep: impl Fn(&V3) -> bool) -> Vec<V3> {
     x
 }
 
-/// The 3D geometry at resolutions 2, 4, 8: exact antisymmetry, the volumes summing to
-/// `fluid` to round-off, and the conservation residual falling at least as the lattice step;
-/// returns the last geometry.
-fn converges_in_3d(domain: &Domain<3>, x: &[V3], fluid: f64) -> InterfaceVectors<3> {
-    let radius = vec![1.5; x.len()];
+/// The Wendland C2 quadrature of supports of `radius` at `x` in `domain` at each of
+/// `resolutions`: exact antisymmetry, the volumes summing to `fluid` to round-off, the
+/// conservation residual (over the largest `|beta|`) at least halving with each refinement,
+/// and `check` on each geometry; returns the last one.
+fn converges<const D: usize>(
+    domain: &Domain<D>,
+    x: &[sph_core::Vector<D>],
+    radius: f64,
+    fluid: f64,
+    resolutions: &[usize],
+    mut check: impl FnMut(&InterfaceVectors<D>),
+) -> InterfaceVectors<D> {
+    let radius = vec![radius; x.len()];
     let mut previous = f64::INFINITY;
-    let mut g = InterfaceVectors::<3>::new();
-    println!("3D: resolution, max residual / max |beta|, sum V - volume");
-    for resolution in [2, 4, 8] {
+    let mut g = InterfaceVectors::<D>::new();
+    println!("{D}D: resolution, max residual / max |beta|, sum V - volume");
+    for &resolution in resolutions {
         Quadrature::new(KernelSupport(WendlandC2), resolution)
             .compute(domain, Supports { x, radius: &radius }, &mut g)
             .unwrap();
-        for e in 0..g.pairs.entries() {
-            assert_eq!(g.beta[e], -g.beta[g.pairs.mirror[e] as usize]);
-        }
-        let scale = g.beta.iter().map(|b| b.norm()).fold(0.0, f64::max);
-        let rel = (0..g.len())
-            .map(|i| g.conservation_residual(i).norm())
-            .fold(0.0, f64::max)
-            / scale;
+        assert_antisymmetric(&g);
+        let rel = max_residual(&g) / max_beta(&g);
         let excess = g.volume.iter().sum::<f64>() - fluid;
         println!("  {resolution:3}  {rel:.3e}  {excess:.2e}");
-        assert!(excess.abs() < 1e-12 * fluid);
+        assert!(excess.abs() < 1e-12 * fluid, "sum V - volume {excess}");
         assert!(
             rel < 0.5 * previous,
             "resolution {resolution}: {rel} vs {previous}"
         );
+        check(&g);
         previous = rel;
     }
     g
@@ -256,7 +259,7 @@ fn three_dimensions() {
     let n = 5;
     let domain = Domain::<3>::new(V3::zeros(), V3::repeat(n as f64), [false; 3]).unwrap();
     let x = jittered_3d(n, 13, |_| true);
-    converges_in_3d(&domain, &x, domain.measure());
+    converges(&domain, &x, 1.5, domain.measure(), &[2, 4, 8], |_| ());
 }
 
 /// A walled 6^3 box with a 2^3 block standing on its floor at x, y in [2, 4]: the volumes
@@ -273,7 +276,7 @@ fn three_dimensions_with_a_block() {
         .with_obstacles(vec![block])
         .unwrap();
     let x = jittered_3d(n, 13, |p| !block.holds(p, 0.0));
-    let g = converges_in_3d(&domain, &x, domain.measure() - 8.0);
+    let g = converges(&domain, &x, 1.5, domain.measure() - 8.0, &[2, 4, 8], |_| ());
     let walls = g.beta_wall.iter().fold(V3::zeros(), |s, b| s + b);
     let solid = g.beta_obstacle.iter().fold(V3::zeros(), |s, b| s + b);
     println!("walls {walls:?} block {solid:?}");
@@ -417,32 +420,16 @@ fn a_block_in_the_box_cuts_the_volumes_and_adds_its_faces() {
         .into_iter()
         .filter(|p| !(p.x > lo.x && p.x < hi.x && p.y < hi.y))
         .collect();
-    let radius = vec![2.0; x.len()];
-    let mut previous = f64::INFINITY;
-    println!("block: resolution, sum V - area, max residual / max |beta|");
-    for resolution in [2, 4, 8, 16] {
-        let g = quadrature(KernelSupport(WendlandC2), resolution, &domain, &x, &radius);
-        assert_antisymmetric(&g);
-        let area: f64 = g.volume.iter().sum();
-        let fluid = (n * n) as f64 - 9.0;
+    let fluid = (n * n) as f64 - 9.0;
+    converges(&domain, &x, 2.0, fluid, &[2, 4, 8, 16], |g| {
         let walls = g.beta_wall.iter().fold(V2::zeros(), |s, b| s + b);
         let solid = g.beta_obstacle.iter().fold(V2::zeros(), |s, b| s + b);
-        let rel = max_residual(&g) / max_beta(&g);
-        println!(
-            "  {resolution:3}  {:.2e}  {rel:.3e}  walls {walls:?}  block {solid:?}",
-            area - fluid
-        );
-        assert!((area - fluid).abs() < 1e-12 * fluid, "{area} vs {fluid}");
+        println!("  walls {walls:?}  block {solid:?}");
         // Left and right walls cancel; the lid (12) against the floor less the block's foot
         // (12 - 3); the block's sides cancel and its top is 3 long, normal -y out of the fluid.
         assert!((walls - V2::new(0.0, 3.0)).norm() < 1e-11, "{walls:?}");
         assert!((solid - V2::new(0.0, -3.0)).norm() < 1e-11, "{solid:?}");
-        assert!(
-            rel < 0.5 * previous,
-            "resolution {resolution}: {rel} vs {previous}"
-        );
-        previous = rel;
-    }
+    });
 }
 
 /// The volume of a particle on a free surface moves smoothly with it: a corner particle of a

@@ -158,3 +158,21 @@ impl Solver<2> for Scripted {
         self.probe(x).map(|q| q.p)
     }
 }
+
+/// Runs `req` into a fresh folder of the temporary directory (named after `tag` and the
+/// process), lets `inspect` read the run's files there, removes the folder and returns the
+/// summary; a run that does not start fails the test with its error.
+pub fn run_in_temp(
+    tag: &str,
+    mut req: bench_suite::run::RunRequest,
+    inspect: impl FnOnce(&std::path::Path),
+) -> bench_suite::run::RunSummary {
+    let out = std::env::temp_dir().join(format!("bench-suite-{tag}-{}", std::process::id()));
+    req.out = Some(out.clone());
+    let s = bench_suite::run::run(&req)
+        .unwrap_or_else(|e| panic!("{tag}: the run does not start: {e:#}"))
+        .summary;
+    inspect(&out);
+    let _ = std::fs::remove_dir_all(&out);
+    s
+}

@@ -52,7 +52,7 @@ pub fn square(nx: usize, ny: usize, dx: f64, periodic: bool) -> Domain<2> {
 }
 
 /// Largest `|sum_j beta_ij + beta_i^b + beta_i^f|` over the particles.
-pub fn max_residual(g: &InterfaceVectors<2>) -> f64 {
+pub fn max_residual<const D: usize>(g: &InterfaceVectors<D>) -> f64 {
     (0..g.len())
         .map(|i| g.conservation_residual(i).norm())
         .fold(0.0, f64::max)
@@ -67,12 +67,12 @@ pub fn max_difference(a: &[V2], b: &[V2]) -> f64 {
 }
 
 /// Largest `|beta_ij|`, the scale residuals are measured against.
-pub fn max_beta(g: &InterfaceVectors<2>) -> f64 {
+pub fn max_beta<const D: usize>(g: &InterfaceVectors<D>) -> f64 {
     g.beta.iter().map(|b| b.norm()).fold(0.0, f64::max)
 }
 
 /// Checks `beta_ij == -beta_ji` and `Gamma_ij` of (i, j) == `Gamma_ji` of (j, i), bitwise.
-pub fn assert_antisymmetric(g: &InterfaceVectors<2>) {
+pub fn assert_antisymmetric<const D: usize>(g: &InterfaceVectors<D>) {
     assert!(g.pairs.entries() > 0);
     for e in 0..g.pairs.entries() {
         let m = g.pairs.mirror[e] as usize;
