@@ -60,16 +60,16 @@ pub struct GridSpec<const D: usize> {
 
 impl<const D: usize> GridSpec<D> {
     /// A grid over `[min, max]` that answers queries of radius up to `radius`. On periodic
-    /// axes `[min, max)` is the period and the cells divide it exactly. In 1D and 2D the
-    /// cells are half the radius (a 5-cell stencil visits about 30% fewer candidates than a
-    /// 3-cell one); in 3D they are the radius.
+    /// axes `[min, max)` is the period and the cells divide it exactly. The cells are half
+    /// the radius: a stencil of 5 cells a side visits about 30 % fewer candidates than one of
+    /// 3 in 2D, 42 % fewer in 3D (15.6 against 27 radius cubes).
     pub fn new(
         min: Vector<D>,
         max: Vector<D>,
         radius: f64,
         periodic: [bool; D],
     ) -> Result<Self, GridError> {
-        Self::with_reach(min, max, radius, periodic, if D <= 2 { 2 } else { 1 })
+        Self::with_reach(min, max, radius, periodic, 2)
     }
 
     /// A grid with cells of `radius / reach` (at least), searched `reach` cells each side.
