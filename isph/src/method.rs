@@ -70,11 +70,11 @@ pub struct PpeStats {
 #[derive(Default)]
 pub(crate) struct SweepScratch<const D: usize> {
     /// A vector sum per particle (viscous term, shifting).
-    pub vectors: PairSums<Vector<D>, Vector<D>>,
+    pub vectors: PairSums<Vector<D>>,
     /// The renormalisation sums per particle (pressure gradient).
-    pub gradients: PairSums<RawGradients<D>, RawGradients<D>>,
+    pub gradients: PairSums<RawGradients<D>>,
     /// The PPE source sums per particle.
-    pub sources: PairSums<SourceSums<D>, SourceSums<D>>,
+    pub sources: PairSums<SourceSums<D>>,
 }
 
 /// A fluid particle's PPE source sums (`crate::sources`): the first-order term of the

@@ -133,6 +133,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
                 fl,
                 &f.x,
                 support,
+                Vector::zeros(),
                 |_| Vector::zeros(),
                 |acc, i, j, d, r| {
                     let vij = f.v[i] - f.v[j];

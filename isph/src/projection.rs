@@ -381,6 +381,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             fl,
             &f.x,
             support,
+            RawGradients::zero(),
             |_| RawGradients::zero(),
             |mut acc: RawGradients<D>, i, j, d, r| {
                 if r <= 0.0 {

@@ -47,6 +47,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             fl,
             &f.x,
             support,
+            Vector::zeros(),
             |_| Vector::zeros(),
             |acc, i, j, d, r| {
                 if r <= 0.0 {

@@ -98,6 +98,7 @@ impl<K: KernelShape, const D: usize> Isph<K, D> {
             fl,
             &f.x,
             support,
+            SourceSums::default(),
             |i| SourceSums {
                 kernel: f.vol[i] * own_kernel,
                 ..SourceSums::default()

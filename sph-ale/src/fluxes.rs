@@ -42,7 +42,7 @@ use sph_core::{CellList, Kernel, KernelShape, ParticleSet, Vector};
 /// evaluations so that the time loop does not allocate.
 #[derive(Clone, Debug, Default)]
 pub struct PairScratch<const D: usize> {
-    shares: PairShares<PairFlux<D>>,
+    shares: PairShares<ConservedRates<D>>,
 }
 
 /// What one pair gives the particle of lower index (the other takes `-mass`, `-momentum`
@@ -109,23 +109,25 @@ impl<K: KernelShape, const D: usize> FluxPass<'_, K, D> {
             support,
             rates,
             &mut scratch.shares,
+            ConservedRates::default(),
             |mut acc, i, j, d, r| {
                 // delta = x_j - x_i, from the lower index to the higher.
                 let p = self.pair(&self.nodes[i], &self.nodes[j], -d, r, eta2);
                 acc.dm += p.mass;
                 acc.dq += p.momentum;
                 acc.dw += p.volume;
-                let share = PairFlux {
-                    mass: -p.mass,
-                    momentum: -p.momentum,
-                    volume: p.volume,
+                let share = ConservedRates {
+                    dm: -p.mass,
+                    dq: -p.momentum,
+                    dw: p.volume,
+                    v0: Vector::zeros(),
                 };
                 (acc, share)
             },
             |o, share| {
-                o.dm += share.mass;
-                o.dq += share.momentum;
-                o.dw += share.volume;
+                o.dm += share.dm;
+                o.dq += share.dq;
+                o.dw += share.dw;
             },
         );
         rates

@@ -211,6 +211,7 @@ impl<K: KernelShape, const D: usize> GradientPass<'_, K, D> {
                 support,
                 &mut scratch.sums,
                 &mut scratch.shares,
+                Sums::zero(),
                 |s, i, j, d, r| self.fluid_pair::<PRESSURE, SHIFT>(s, i, j, d, r),
                 |o, share| o.add::<PRESSURE, SHIFT>(&share),
             );

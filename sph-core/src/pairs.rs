@@ -4,39 +4,53 @@
 //! A pair term that both particles need (a Riemann flux, the moment matrix of a gradient) is
 //! evaluated by the particle of lower index, which keeps its own share and hands the other
 //! its share. The particles are cut into blocks of consecutive indices (of the cell-sorted
-//! set, so a block is a band of cell rows); each block is one task. A share for a particle of
-//! the same block is added to it in place; one for a later block (a pair across the cut, a
-//! few per cent of the pairs) is kept in a list for that block and added after the sweep,
-//! again in parallel over the blocks, each taking its lists in the order of their source
-//! blocks. The block size is a function of the particle count only, so the sums do not
-//! depend on the number of threads.
+//! set, so a block is a band of cell rows, in 3D often a single layer of cells); each block
+//! is one task. A share for a particle of the same block is added to it in place; one for a
+//! later block (a pair across the cut: a few per cent of the pairs in 2D, most of them in 3D)
+//! is summed into the block's halo, a dense array over the indices that follow the block, as
+//! far as its pairs reach but at most [`HALO_BLOCKS`] blocks; a share beyond it (a pair
+//! across a periodic side) is kept in the block's list. After the sweep each block adds the
+//! halos and lists of the blocks before it, in the order of the blocks, again in parallel
+//! over the blocks. The block size is a function of the particle count only, so the sums do
+//! not depend on the number of threads.
 
 use crate::neighbours::CellList;
 use crate::particles::Vector;
 use rayon::prelude::*;
 
-/// The shares for later blocks: `lists[source][target - source - 1]`, kept between sweeps
-/// so that the time loop does not allocate.
+/// How far a block's halo reaches past its end, in blocks: the pairs of a cell-sorted set
+/// reach a few cell layers on its slowest axis, which is at most two or three blocks in the
+/// 3D cases; only a pair across a periodic side reaches farther.
+pub const HALO_BLOCKS: usize = 4;
+
+/// The shares of a sweep's blocks for later blocks, kept between sweeps so that the time
+/// loop does not allocate: `halos[b][k]` sums block `b`'s shares for the particle
+/// `end_b + k` (`end_b` the first index after the block), and `far[b]` lists its shares
+/// beyond the halo.
 #[derive(Clone, Debug)]
-pub struct PairShares<T> {
-    lists: Vec<Vec<Vec<(u32, T)>>>,
+pub struct PairShares<A> {
+    halos: Vec<Vec<A>>,
+    far: Vec<Vec<(u32, A)>>,
 }
 
-impl<T> Default for PairShares<T> {
+impl<A> Default for PairShares<A> {
     fn default() -> Self {
-        Self { lists: Vec::new() }
+        Self {
+            halos: Vec::new(),
+            far: Vec::new(),
+        }
     }
 }
 
-/// The sums of a symmetric pair sweep, one per particle, with the shares it keeps for later
-/// blocks: the buffers of one pass, kept between steps ([`PairSums::sweep`]).
+/// The sums of a symmetric pair sweep, one per particle, with the halos of its blocks: the
+/// buffers of one pass, kept between steps ([`PairSums::sweep`]).
 #[derive(Clone, Debug)]
-pub struct PairSums<A, T> {
+pub struct PairSums<A> {
     sums: Vec<A>,
-    shares: PairShares<T>,
+    shares: PairShares<A>,
 }
 
-impl<A, T> Default for PairSums<A, T> {
+impl<A> Default for PairSums<A> {
     fn default() -> Self {
         Self {
             sums: Vec::new(),
@@ -45,25 +59,35 @@ impl<A, T> Default for PairSums<A, T> {
     }
 }
 
-impl<A: Copy + Send, T: Copy + Send + Sync> PairSums<A, T> {
+impl<A: Copy + Send + Sync> PairSums<A> {
     /// [`CellList::par_pair_sweep`] over the `xs.len()` particles of `list`, each starting
-    /// from `start(i)` (its own terms, or zero); returns the full sums.
+    /// from `start(i)` (its own terms, or `zero`); returns the full sums.
+    #[allow(clippy::too_many_arguments)]
     pub fn sweep<const D: usize, P, S>(
         &mut self,
         list: &CellList<D>,
         xs: &[Vector<D>],
         radius: f64,
+        zero: A,
         start: impl Fn(usize) -> A,
         pair: P,
         add: S,
     ) -> &[A]
     where
-        P: Fn(A, usize, usize, Vector<D>, f64) -> (A, T) + Sync,
-        S: Fn(&mut A, T) + Sync,
+        P: Fn(A, usize, usize, Vector<D>, f64) -> (A, A) + Sync,
+        S: Fn(&mut A, A) + Sync,
     {
         self.sums.clear();
         self.sums.extend((0..xs.len()).map(start));
-        list.par_pair_sweep(xs, radius, &mut self.sums, &mut self.shares, pair, add);
+        list.par_pair_sweep(
+            xs,
+            radius,
+            &mut self.sums,
+            &mut self.shares,
+            zero,
+            pair,
+            add,
+        );
         &self.sums
     }
 }
@@ -77,35 +101,37 @@ pub fn block_len(n: usize) -> usize {
 impl<const D: usize> CellList<D> {
     /// Folds every pair `i < j` within `radius` of the indexed set `xs` once: `pair(acc_i, i,
     /// j, d, r)` with `d = x_i - x_j` (minimum image) returns particle `i`'s updated
-    /// accumulator and `j`'s share, which `add` puts into `out[j]`. `out` holds each
+    /// accumulator and `j`'s share, which `add` puts into `out[j]` (or into a halo that
+    /// starts from `zero` and is added to `out[j]` after the sweep). `out` holds each
     /// particle's starting value (its own terms, or zero) and ends with the full sums; the
     /// order of the additions into each particle is fixed by the indices alone.
-    pub fn par_pair_sweep<A, T, P, S>(
+    #[allow(clippy::too_many_arguments)]
+    pub fn par_pair_sweep<A, P, S>(
         &self,
         xs: &[Vector<D>],
         radius: f64,
         out: &mut [A],
-        shares: &mut PairShares<T>,
+        shares: &mut PairShares<A>,
+        zero: A,
         pair: P,
         add: S,
     ) where
-        A: Copy + Send,
-        T: Copy + Send + Sync,
-        P: Fn(A, usize, usize, Vector<D>, f64) -> (A, T) + Sync,
-        S: Fn(&mut A, T) + Sync,
+        A: Copy + Send + Sync,
+        P: Fn(A, usize, usize, Vector<D>, f64) -> (A, A) + Sync,
+        S: Fn(&mut A, A) + Sync,
     {
         let n = out.len();
         let block = block_len(n);
         let blocks = n.div_ceil(block);
-        shares.lists.resize_with(blocks, Vec::new);
-        for (b, lists) in shares.lists.iter_mut().enumerate() {
-            lists.resize_with(blocks - b - 1, Vec::new);
-        }
+        let reach = HALO_BLOCKS * block;
+        shares.halos.resize_with(blocks, Vec::new);
+        shares.far.resize_with(blocks, Vec::new);
         out.par_chunks_mut(block)
-            .zip(shares.lists.par_iter_mut())
+            .zip(shares.halos.par_iter_mut().zip(shares.far.par_iter_mut()))
             .enumerate()
-            .for_each(|(b, (slice, later))| {
-                later.iter_mut().for_each(Vec::clear);
+            .for_each(|(b, (slice, (halo, far)))| {
+                halo.clear();
+                far.clear();
                 let start = b * block;
                 let end = start + slice.len();
                 for k in 0..slice.len() {
@@ -115,22 +141,37 @@ impl<const D: usize> CellList<D> {
                         let (acc, share) = pair(acc, i, j, d, r);
                         if j < end {
                             add(&mut slice[j - start], share);
+                        } else if j - end < reach {
+                            let h = j - end;
+                            if h >= halo.len() {
+                                halo.resize(h + 1, zero);
+                            }
+                            add(&mut halo[h], share);
                         } else {
-                            later[j / block - b - 1].push((j as u32, share));
+                            far.push((j as u32, share));
                         }
                         acc
                     });
                     slice[k] = acc;
                 }
             });
-        let lists = &shares.lists;
+        let (halos, far) = (&shares.halos, &shares.far);
         out.par_chunks_mut(block)
             .enumerate()
             .for_each(|(c, slice)| {
-                let start = c * block;
-                for (b, source) in lists.iter().enumerate().take(c) {
-                    for &(j, share) in &source[c - b - 1] {
-                        add(&mut slice[j as usize - start], share);
+                let (start, end) = (c * block, c * block + slice.len());
+                for (b, (halo, far)) in halos.iter().zip(far).enumerate().take(c) {
+                    // Block b's halo covers [end_b, end_b + len); its part in this block:
+                    let end_b = (b + 1) * block;
+                    let (lo, hi) = (start.max(end_b), end.min(end_b + halo.len()));
+                    for j in lo..hi {
+                        add(&mut slice[j - start], halo[j - end_b]);
+                    }
+                    for &(j, share) in far {
+                        let j = j as usize;
+                        if (start..end).contains(&j) {
+                            add(&mut slice[j - start], share);
+                        }
                     }
                 }
             });
@@ -204,24 +245,29 @@ mod tests {
             .collect();
         let mut out = vec![(0.0, 0.0, 0usize); n];
         let mut shares = PairShares::default();
-        let sweep = |out: &mut [(f64, f64, usize)], shares: &mut PairShares<(f64, f64)>| {
+        let sweep = |out: &mut [(f64, f64, usize)], shares: &mut PairShares<(f64, f64, usize)>| {
             list.par_pair_sweep(
                 &x,
                 radius,
                 out,
                 shares,
+                (0.0, 0.0, 0),
                 |(f, s, c), i, j, d, r| {
                     let (t, u) = term(i, j, d, r);
-                    ((f + t, s + u, c + 1), (-t, u))
+                    ((f + t, s + u, c + 1), (-t, u, 1))
                 },
-                |o, (t, u)| {
+                |o, (t, u, c)| {
                     o.0 += t;
                     o.1 += u;
-                    o.2 += 1;
+                    o.2 += c;
                 },
             )
         };
         sweep(&mut out, &mut shares);
+        // Both ways across a cut are taken: the halos, and the lists of the pairs across
+        // the periodic sides.
+        assert!(shares.halos.iter().any(|h| !h.is_empty()));
+        assert!(shares.far.iter().any(|f| !f.is_empty()));
         let total: f64 = out.iter().map(|o| o.0).sum();
         for i in 0..n {
             assert_eq!(out[i].2, full[i].2, "neighbour count of {i}");

@@ -46,7 +46,7 @@ impl<const D: usize> Default for Geometry<D> {
 /// The geometry pass's buffers, kept between evaluations.
 #[derive(Default)]
 pub(crate) struct GeometryScratch<const D: usize> {
-    sums: PairSums<RawGradients<D>, RawGradients<D>>,
+    sums: PairSums<RawGradients<D>>,
 }
 
 impl<K: KernelShape, const D: usize> Wcsph<K, D> {
@@ -104,6 +104,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             fl,
             &f.x,
             support,
+            RawGradients::zero(),
             |_| RawGradients::zero(),
             fluid_pair,
             |o, share| o.add(&share, set),

@@ -378,6 +378,7 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
             support,
             sums,
             &mut scratch.shares,
+            FluidSums::zero(),
             |s, i, j, d, r| self.fluid_pair::<SHIFT, DIVC>(s, i, j, d, r),
             |o, share| o.add::<SHIFT, DIVC>(share),
         );
