@@ -5,7 +5,8 @@
 use sph_core::eos::EquationOfState;
 use sph_core::{ParticleSet, Vector};
 
-/// The state of a fluid particle as its neighbours read it, in one cache line (2D).
+/// The state of a fluid particle as its neighbours read it, in one cache line (2D; two in
+/// 3D).
 #[derive(Clone, Copy, Debug)]
 #[repr(align(64))]
 pub(crate) struct PairState<const D: usize> {
@@ -15,6 +16,8 @@ pub(crate) struct PairState<const D: usize> {
     /// p / rho^2.
     pub po: f64,
     pub inv_rho: f64,
+    /// The sound speed at `rho`.
+    pub c: f64,
     /// Renormalised density gradient (zero unless the geometry pass computes it).
     pub grad_rho: Vector<D>,
 }
@@ -27,12 +30,14 @@ impl<const D: usize> Default for PairState<D> {
             vol: 0.0,
             po: 0.0,
             inv_rho: 1.0,
+            c: 0.0,
             grad_rho: Vector::zeros(),
         }
     }
 }
 
-/// Pressure from density, the volume `m / rho` and the packed pair state of every particle.
+/// Pressure from density, the volume `m / rho` and the packed pair state of every particle
+/// (with its sound speed, which the artificial viscosity of every approaching pair reads).
 pub(crate) fn eos_pass<const D: usize>(
     eos: &EquationOfState,
     f: &mut ParticleSet<D>,
@@ -55,6 +60,7 @@ pub(crate) fn eos_pass<const D: usize>(
                 vol: *vol,
                 po: *p * ir * ir,
                 inv_rho: ir,
+                c: eos.sound_speed(*rho),
                 grad_rho: Vector::zeros(),
             };
         });

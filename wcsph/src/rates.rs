@@ -121,7 +121,6 @@ struct RatesPass<'a, K: KernelShape, const D: usize> {
     wall_state: &'a [WallState<D>],
     geometry: &'a [Geometry<D>],
     pair: &'a [PairState<D>],
-    eos: EquationOfState,
     psi: Option<&'a [f64]>,
     h: f64,
     /// Regularisation of 1/r^2 in the pair terms (`sph_core::terms::viscosity::eta2`).
@@ -205,7 +204,7 @@ impl<K: KernelShape, const D: usize> RatesPass<'_, K, D> {
         if self.alpha > 0.0 {
             let vr = vij.dot(&d);
             if vr < 0.0 {
-                let c_bar = 0.5 * (self.eos.sound_speed(p.rho) + self.eos.sound_speed(q.rho));
+                let c_bar = 0.5 * (p.c + q.c);
                 coef += monaghan_term(self.alpha, c_bar, self.h, vr, r2, self.eta2_av) * 2.0
                     / (p.rho + q.rho);
             }
@@ -436,7 +435,6 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             wall_state: &self.wall_state,
             geometry: &self.geometry,
             pair: &self.pair,
-            eos: frame.eos,
             psi: if self.opts.cleaning {
                 frame.fluid.scalar(PSI)
             } else {
