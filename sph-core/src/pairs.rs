@@ -25,12 +25,12 @@ pub const HALO_BLOCKS: usize = 4;
 
 /// The shares of a sweep's blocks for later blocks, kept between sweeps so that the time
 /// loop does not allocate: `halos[b][k]` sums block `b`'s shares for the particle
-/// `end_b + k` (`end_b` the first index after the block), and `far[b]` lists its shares
-/// beyond the halo.
+/// `end_b + k` (`end_b` the first index after the block), and `far[b][c - b - 1]` lists its
+/// shares beyond the halo for block `c`.
 #[derive(Clone, Debug)]
 pub struct PairShares<A> {
     halos: Vec<Vec<A>>,
-    far: Vec<Vec<(u32, A)>>,
+    far: Vec<Vec<Vec<(u32, A)>>>,
 }
 
 impl<A> Default for PairShares<A> {
@@ -126,12 +126,15 @@ impl<const D: usize> CellList<D> {
         let reach = HALO_BLOCKS * block;
         shares.halos.resize_with(blocks, Vec::new);
         shares.far.resize_with(blocks, Vec::new);
+        for (b, lists) in shares.far.iter_mut().enumerate() {
+            lists.resize_with(blocks - b - 1, Vec::new);
+        }
         out.par_chunks_mut(block)
             .zip(shares.halos.par_iter_mut().zip(shares.far.par_iter_mut()))
             .enumerate()
             .for_each(|(b, (slice, (halo, far)))| {
                 halo.clear();
-                far.clear();
+                far.iter_mut().for_each(Vec::clear);
                 let start = b * block;
                 let end = start + slice.len();
                 for k in 0..slice.len() {
@@ -148,7 +151,7 @@ impl<const D: usize> CellList<D> {
                             }
                             add(&mut halo[h], share);
                         } else {
-                            far.push((j as u32, share));
+                            far[j / block - b - 1].push((j as u32, share));
                         }
                         acc
                     });
@@ -167,11 +170,8 @@ impl<const D: usize> CellList<D> {
                     for j in lo..hi {
                         add(&mut slice[j - start], halo[j - end_b]);
                     }
-                    for &(j, share) in far {
-                        let j = j as usize;
-                        if (start..end).contains(&j) {
-                            add(&mut slice[j - start], share);
-                        }
+                    for &(j, share) in &far[c - b - 1] {
+                        add(&mut slice[j as usize - start], share);
                     }
                 }
             });
@@ -267,7 +267,7 @@ mod tests {
         // Both ways across a cut are taken: the halos, and the lists of the pairs across
         // the periodic sides.
         assert!(shares.halos.iter().any(|h| !h.is_empty()));
-        assert!(shares.far.iter().any(|f| !f.is_empty()));
+        assert!(shares.far.iter().flatten().any(|f| !f.is_empty()));
         let total: f64 = out.iter().map(|o| o.0).sum();
         for i in 0..n {
             assert_eq!(out[i].2, full[i].2, "neighbour count of {i}");
