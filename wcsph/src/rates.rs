@@ -15,7 +15,6 @@ use crate::momentum::{monaghan_term, pressure_coefficient, MONAGHAN_ETA2_OVER_H2
 use crate::options::DeltaForm;
 use crate::pair_state::PairState;
 use sph_core::boundary::{WallSlip, WallState};
-use sph_core::eos::EquationOfState;
 use sph_core::frame::Frame;
 use sph_core::neighbours::par_gather;
 use sph_core::pairs::PairShares;
@@ -426,7 +425,7 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
             u_ref
         };
         if self.delta_hydro.is_some() {
-            hydrostatic_factors(&frame.eos, &frame.fluid.rho, &mut self.hydro_k);
+            hydrostatic_factors(&self.pair, &mut self.hydro_k);
         }
         let pass = RatesPass {
             kernel: k,
@@ -477,15 +476,12 @@ impl<K: KernelShape, const D: usize> Wcsph<K, D> {
 }
 
 /// `rho / c^2` of every particle (Fourtakas's delta term: the density difference of the
-/// hydrostatic profile per unit `g . dx`).
-fn hydrostatic_factors(eos: &EquationOfState, rho: &[f64], out: &mut Vec<f64>) {
+/// hydrostatic profile per unit `g . dx`), from the sound speed of its pair state.
+fn hydrostatic_factors<const D: usize>(pair: &[PairState<D>], out: &mut Vec<f64>) {
     use rayon::prelude::*;
-    out.resize(rho.len(), 0.0);
+    out.resize(pair.len(), 0.0);
     out.par_iter_mut()
-        .zip(rho.par_iter())
+        .zip(pair.par_iter())
         .with_min_len(4096)
-        .for_each(|(k, &r)| {
-            let c = eos.sound_speed(r);
-            *k = r / (c * c);
-        });
+        .for_each(|(k, p)| *k = p.rho / (p.c * p.c));
 }
